@@ -7,7 +7,8 @@ limits and length bounds with the restricted gain (eq. 4–5, corrected: docs/fi
 
 The implementation uses the structure rather than dense algebra: F is identity plus Δt blocks (P is
 predicted block-row by block-row), H is zero in every velocity and acceleration column (P Hᵀ comes
-from the θ and L columns of P only), and all solves go through a Cholesky factor of S.
+from the θ and L columns of P only), and all solves go through a Cholesky factor of S. The inner
+loops are compiled (kinescore.filter.kernels); the dense F, Q, H and filterpy are the tests' reference.
 """
 
 from __future__ import annotations
@@ -17,16 +18,15 @@ from functools import lru_cache
 from math import isfinite
 
 import numpy as np
-from numpy.lib.stride_tricks import as_strided
 from scipy.linalg import LinAlgError, eigh
-from scipy.linalg.lapack import dpotrf, dtrtrs
+from scipy.linalg.lapack import dpotrf
 from scipy.stats import chi2
 
+from kinescore.filter import kernels
 from kinescore.filter.constraints import Bounds
 from kinescore.filter.noise import (
     measurement_bias,
     measurement_variances,
-    noise_gain,
     process_noise,
     sigma2_per_coordinate,
     transition,
@@ -69,6 +69,19 @@ def nearest_positive_definite(covariance: np.ndarray) -> np.ndarray:
     values, vectors = eigh(covariance)
     repaired = (vectors * np.maximum(values, MIN_EIGENVALUE)) @ vectors.T
     return 0.5 * (repaired + repaired.T)
+
+
+def warm_up() -> None:
+    """Compile the filter's kernels (or load them from numba's cache) now: a few steps on a neutral pose.
+
+    A live service calls this before it takes frames, so that its first sessions do not stall for the
+    seconds a first compilation takes on a fresh installation.
+    """
+    model = BodyModel()
+    cekf = ConstrainedEKF(model)
+    centres = model.positions(model.neutral())
+    for k in range(3):
+        cekf.step(k / 30.0, centres + 0.001 * k)
 
 
 class FrameOrderError(ValueError):
@@ -136,7 +149,7 @@ class ConstrainedEKF:
         # Row pairs (same axis, two pelvis centres) whose errors are correlated.
         pelvis = [MODEL_JOINT_CENTRES.index(n) for n in PELVIS_CENTRES]
         pairs = [(3 * a + k, 3 * b + k) for ia, a in enumerate(pelvis) for b in pelvis[ia + 1 :] for k in range(3)]
-        self._pelvis_pairs = np.array(pairs if self.tuning.pelvis_error_correlation else [], dtype=np.intp).reshape(
+        self._pelvis_pairs = np.array(pairs if self.tuning.pelvis_error_correlation else [], dtype=np.int64).reshape(
             -1, 2
         )
         names = set(model.coordinate_names)
@@ -150,6 +163,11 @@ class ConstrainedEKF:
         self.x = np.zeros(self.n_state)
         self.P = np.eye(self.n_state) * self.tuning.p0_scale
         self._work = np.empty((self.n_state, self.n_state))
+        # Scratch of the compiled clamp: which components moved, by how much, to which side.
+        self._moved = np.empty(self.n_state, dtype=np.int64)
+        self._delta = np.empty(self.n_state)
+        self._below = np.empty(self.n_state, dtype=np.bool_)
+        self._inferred_variance = np.empty(3 * N_JOINT_CENTRES)
         self.t: float | None = None
         self.history: list[StepRecord] = []
         self._last_measured_t: float | None = None
@@ -374,9 +392,7 @@ class ConstrainedEKF:
         active: tuple[str, ...] = ()
         if self.constrained:
             if self._euclidean:
-                moved, delta, active = self.bounds.clamp(self.x)
-                if active:
-                    self._stop_at_limits(self.x, moved, delta)
+                active = self._clamp(self.x)[1]
             else:
                 prior = self.bounds.project(self.x, self.P)
                 self.x, active = prior.state, prior.active
@@ -438,41 +454,25 @@ class ConstrainedEKF:
         if self.keep_history:
             self.history.append(StepRecord(t, dt, x_prior, p_prior, self.x.copy(), self.P.copy(), self.bounds))
 
-    def _stop_at_limits(self, x: np.ndarray, moved: np.ndarray, delta: np.ndarray) -> None:
-        """A coordinate held at a limit stops there: its velocity and acceleration may not point further out.
+    def _clamp(self, x: np.ndarray) -> tuple[int, tuple[str, ...]]:
+        """Clamp `x` into the bounds in place, limits inelastic (kernels.clamp); (how many moved, names).
 
-        The projection puts the angle on its bound but leaves θ̇ and θ̈ as the unconstrained update
-        left them; a velocity still pointing out of the range would carry every prediction back
-        beyond the limit, so the estimate stays pinned there after the real joint has come back
-        (seen on real deep squats, where the Kinect knee passes its limit). The bound is treated as
-        inelastic: the outward parts of θ̇ and θ̈ are zeroed (a bound on them, like the angle's).
+        The projection puts an angle on its bound but would leave θ̇ and θ̈ as the unconstrained update
+        left them; a velocity still pointing out of the range carries every prediction back beyond the
+        limit, so the estimate stayed pinned there after the real joint had come back (seen on real deep
+        squats, where the Kinect knee passes its limit). Their outward parts are zeroed.
         """
-        nc = self.n_coords
-        coords = moved < nc
-        if not coords.any():
-            return
-        index, outward_up = moved[coords], delta[coords] > 0.0
-        for offset in (nc, 2 * nc):
-            rates = x[offset + index]
-            x[offset + index] = np.where(outward_up, np.minimum(rates, 0.0), np.maximum(rates, 0.0))
+        bounds = self.bounds
+        k = kernels.clamp(x, bounds.lower_full, bounds.upper_full, self.n_coords, self._moved, self._delta, self._below)
+        if not k:
+            return 0, ()
+        lower, upper = bounds.lower_names, bounds.upper_names
+        below = self._below[:k].tolist()
+        return k, tuple(lower[i] if b else upper[i] for i, b in zip(self._moved[:k].tolist(), below, strict=True))
 
     def _predict(self, dt: float) -> None:
-        """X⁻ = F X, P⁻ = F P Fᵀ + Q, F = I + Δt blocks: each (θ, θ̇, θ̈) block row is mixed by one 3×3 f."""
-        n3, x = 3 * self.n_coords, self.x
-        f = np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
-        x[:n3] = (f @ x[:n3].reshape(3, -1)).ravel()
-        # F P (block rows), then F (F P)ᵀ = F P Fᵀ since P is symmetric; one small GEMM each, in buffers.
-        p, work = self.P, self._work
-        np.matmul(f, p[:n3].reshape(3, -1), out=work[:n3].reshape(3, -1))
-        work[n3:] = p[n3:]
-        np.copyto(p, work.T)
-        np.matmul(f, p[:n3].reshape(3, -1), out=work[:n3].reshape(3, -1))
-        p[:n3] = work[:n3]
-        g = noise_gain(dt)
-        # Q's nine diagonals (one per (θ, θ̇, θ̈) pair) seen in place as a (3, 3, n) strided view of P.
-        n, row = self.n_coords, p.strides[0]
-        diagonals = as_strided(p, shape=(3, 3, n), strides=(n * row, n * p.strides[1], row + p.strides[1]))
-        diagonals += np.multiply.outer(np.outer(g, g), self.sigma2)
+        """X⁻ = F X, P⁻ = F P Fᵀ + Q with F = I + Δt blocks (kernels.predict, in place)."""
+        kernels.predict(self.x, self.P, self.sigma2, dt)
 
     def _update(
         self, centres: np.ndarray, usable: np.ndarray, inferred: np.ndarray, prior_active: tuple[str, ...]
@@ -485,61 +485,53 @@ class ConstrainedEKF:
         """
         cols, p = self.param_columns, self.P
         kin = self.model.kinematics(self.x[cols])
-        n_obs = cols.size
-        if usable.all():
-            rhs = np.empty((kin.jacobian.shape[0], n_obs + 1), order="F")
-            rhs[:, :n_obs] = kin.jacobian
-            rhs[:, n_obs] = (centres - kin.positions).ravel()
-        else:
-            rows = self._rows[usable].ravel()
-            rhs = np.empty((rows.size, n_obs + 1), order="F")
-            rhs[:, :n_obs] = kin.jacobian[rows]
-            rhs[:, n_obs] = (centres[usable] - kin.positions[usable]).ravel()
-        jac = rhs[:, :n_obs]
-        p_cols = p[:, cols]
-        s = (jac @ p_cols[cols]) @ jac.T
-        if self._pelvis_pairs.size:
-            s += self._r_full if usable.all() and not inferred.any() else self.measurement_covariance(usable, inferred)
-        else:
-            s.flat[:: s.shape[0] + 1] += self.measurement_noise(usable, inferred)
-        # Per-joint innovation (diagonal of S, before the factorisation overwrites it): one lost limb.
-        squared = np.square(rhs[:, n_obs]).reshape(-1, 3)
-        self._worst_joint = float((squared / s.diagonal().reshape(-1, 3)).sum(axis=1).max())
-        self._worst_offset = float(np.sqrt(squared.sum(axis=1).max()))
-        chol, info = dpotrf(s, lower=1, clean=1, overwrite_a=1)
-        if info != 0:
-            raise LinAlgError(f"innovation covariance not positive definite (potrf info {info})")
-        whitened, _ = dtrtrs(chol, rhs, lower=1, overwrite_b=1)  # L⁻¹ [J | v]
-        whitened_v = whitened[:, n_obs]
-        a = whitened[:, :n_obs] @ p_cols.T
-        nis_sum = float(whitened_v @ whitened_v)
-        x_new = self.x + whitened_v @ a  # X̃ = X⁻ + K v
-        p_new = np.matmul(a.T, a, out=self._work)
-        np.subtract(p, p_new, out=p_new)
+        variances = self._variance
+        if inferred.any():
+            variances = self._inferred_variance
+            np.multiply(
+                self._variance.reshape(-1, 3),
+                np.where(inferred, self.tuning.inferred_factor, 1.0)[:, None],
+                out=variances.reshape(-1, 3),
+            )
+        status, x_new, nis_sum, self._worst_joint, self._worst_offset = kernels.update(
+            self.x,
+            p,
+            cols,
+            kin.jacobian,
+            kin.positions,
+            centres,
+            usable,
+            variances,
+            self._pelvis_pairs,
+            self.tuning.pelvis_error_correlation,
+            self._work,
+        )
+        if status == kernels.UPDATE_NOT_POSITIVE_DEFINITE:
+            raise LinAlgError("innovation covariance not positive definite")
+        # A non-finite A or v shows in X̃ and in vᵀS⁻¹v; P itself is checked periodically below.
+        if status == kernels.UPDATE_NOT_FINITE:
+            raise LinAlgError("non-finite update")
+        p_new = self._work
         active = prior_active
         if self.constrained:
             if self._euclidean:
-                moved, delta, names = self.bounds.clamp(x_new)  # only the clamped components move
-                if names:
-                    self._stop_at_limits(x_new, moved, delta)
+                k, names = self._clamp(x_new)  # only the clamped components move
+                if k and nis_sum > 0.0:
+                    # Joseph form of the restricted gain: P = P_opt + δδᵀ / (vᵀS⁻¹v), δ = X̃ − X̂.
+                    kernels.add_restricted_gain_term(p_new, self._moved, self._delta, k, nis_sum)
             else:
                 projection = self.bounds.project(x_new, p_new)
                 x_new, moved, names = projection.state, projection.moved, projection.active
-                delta = projection.correction[moved] if names else projection.correction
+                if names and nis_sum > 0.0:
+                    delta = projection.correction[moved]
+                    p_new[moved[:, None], moved] += np.outer(delta, delta / nis_sum)
             if names:
                 active = names if not prior_active else tuple(dict.fromkeys(prior_active + names))
-                # Joseph form of the restricted gain: P = P_opt + δδᵀ / (vᵀS⁻¹v), δ = X̃ − X̂.
-                if nis_sum > 0.0:
-                    p_new[moved[:, None], moved] += np.outer(delta, delta / nis_sum)
-        # A non-finite A or v shows in X̃ and in vᵀS⁻¹v; P itself is checked periodically below.
-        if not isfinite(nis_sum + x_new.sum()):
-            raise LinAlgError("non-finite update")
         self.x = x_new
         self.P, self._work = p_new, p  # the prior's buffer becomes the next work buffer
         self._updates += 1
         if self._updates % SPD_CHECK_EVERY == 0:
-            # The block-wise prediction leaves round-off asymmetry (~1e-16); remove it with the check.
             if not np.isfinite(p_new).all():
                 raise LinAlgError("non-finite covariance")
-            self.P = nearest_positive_definite(0.5 * (p_new + p_new.T))
-        return nis_sum / whitened_v.size, active
+            self.P = nearest_positive_definite(p_new)
+        return nis_sum / (3 * int(usable.sum())), active

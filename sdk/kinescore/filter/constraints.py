@@ -68,26 +68,6 @@ class Bounds:
         lower, upper = self.lower_names, self.upper_names
         return tuple(lower[i] if below[i] else upper[i] for i in active.tolist())
 
-    def clamp(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
-        """`project` with W = I, in place and lean (the filter's hot path).
-
-        Returns (moved state indices, X̃ − X̂ at those indices, active constraint names).
-        """
-        lower, upper = self.lower_full, self.upper_full
-        below = state < lower
-        above = state > upper
-        if not (below.any() or above.any()):
-            return _NOTHING_MOVED, _NO_CORRECTION, ()
-        moved = np.flatnonzero(below | above)
-        low = below[moved]
-        target = np.where(low, lower[moved], upper[moved])
-        delta = state[moved] - target
-        state[moved] = target
-        names = tuple(
-            self.lower_names[i] if b else self.upper_names[i] for i, b in zip(moved.tolist(), low.tolist(), strict=True)
-        )
-        return moved, delta, names
-
     def project(self, state: np.ndarray, covariance: np.ndarray | None = None) -> Projection:
         """The estimate put exactly on the constraints it violates.
 

@@ -18,6 +18,7 @@ from math import cos, sin
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
 from kinescore.model.coordinates import (
     COORDINATES_BY_NAME,
@@ -35,9 +36,42 @@ from kinescore.model.coordinates import (
 )
 from kinescore.sensors.mapping import MODEL_JOINT_CENTRES
 
-# [p]× = [[0, −z, y], [z, 0, −x], [−y, x, 0]], gathered from [0, x, y, z].
-_SKEW_INDEX = np.array([[0, 3, 2], [3, 0, 1], [2, 1, 0]])
-_SKEW_SIGN = np.array([[0.0, -1.0, 1.0], [1.0, 0.0, -1.0], [-1.0, 1.0, 0.0]])
+
+@njit(cache=True, nogil=True)
+def _centres_and_jacobian(
+    joint_jacobian: np.ndarray,
+    q: np.ndarray,
+    support: np.ndarray,
+    prismatic: np.ndarray,
+    source: np.ndarray,
+    n_params: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Joint centres (c, 3) and their Jacobian (3c, n_params) from Pinocchio's world-frame joint twists.
+
+    A centre is the sum of the prismatic steps that support it (every joint sits at the end of the
+    previous segment, with no fixed offset); its velocity is v_O + ω × p summed over the supporting
+    joints; a shared length's two Pinocchio columns add up in its parameter column. Compiled (numba):
+    as numpy this was ~10 small calls and 15 µs of Python overhead for ~7 k flops.
+    """
+    n_centres, nv = support.shape
+    positions = np.zeros((n_centres, 3))
+    for k in range(n_centres):
+        for j in range(nv):
+            if support[k, j] and prismatic[j]:
+                for a in range(3):
+                    positions[k, a] += joint_jacobian[a, j] * q[j]
+    jacobian = np.zeros((3 * n_centres, n_params))
+    for k in range(n_centres):
+        x, y, z = positions[k, 0], positions[k, 1], positions[k, 2]
+        for j in range(nv):
+            if support[k, j]:
+                wx, wy, wz = joint_jacobian[3, j], joint_jacobian[4, j], joint_jacobian[5, j]
+                column = source[j]
+                jacobian[3 * k, column] += joint_jacobian[0, j] + wy * z - wz * y
+                jacobian[3 * k + 1, column] += joint_jacobian[1, j] + wz * x - wx * z
+                jacobian[3 * k + 2, column] += joint_jacobian[2, j] + wx * y - wy * x
+    return positions, jacobian
+
 
 _AXES = {"X": np.array([1.0, 0.0, 0.0]), "Y": np.array([0.0, 1.0, 0.0]), "Z": np.array([0.0, 0.0, 1.0])}
 
@@ -209,10 +243,8 @@ class BodyModel:
                 if jid > 0:
                     support[k, model.joints[jid].idx_v] = 1.0
         prismatic = np.array([model.joints[j].shortname().startswith("JointModelP") for j in range(1, model.njoints)])
-        self._support = support
-        self._support3 = support[:, None, :]
-        self._support_prismatic = support * prismatic
-        self._padded = np.zeros((len(self.frame_ids), 4))  # [0, x, y, z] per centre, for the skew matrices
+        self._support = support.astype(np.bool_)
+        self._prismatic = prismatic
 
     # --- kinematics ------------------------------------------------------------------------
     def pin_configuration(self, params: np.ndarray) -> np.ndarray:
@@ -228,19 +260,12 @@ class BodyModel:
         """Joint centres and their (45, n_params) Jacobian with respect to coordinates and lengths.
 
         One Pinocchio call (computeJointJacobians) gives every joint's world-frame twist column; the
-        joint centres and their point Jacobians follow from it in a few vectorised numpy operations.
+        joint centres and their point Jacobians follow from it in one compiled loop (_centres_and_jacobian).
         That is the same result as 15 getFrameJacobian/oMf look-ups (a test holds them equal) at a
         fraction of the Python overhead, which dominates at this model size.
         """
         q = self.pin_configuration(params)
         jac = pin.computeJointJacobians(self.pin_model, self.pin_data, q)  # (6, nv), world frame
-        # A prismatic column's linear part is its world axis: a centre is the sum of its prismatic steps.
-        positions = self._support_prismatic @ (jac[:3] * q).T  # (15, 3)
-        # Point velocity v_p = v_O + ω × p = v_O − [p]× ω, masked to the joints that move each centre.
-        padded = self._padded
-        padded[:, 1:] = positions
-        skew = padded[:, _SKEW_INDEX] * _SKEW_SIGN  # (15, 3, 3): [p]× per centre
-        point = jac[:3] - skew @ jac[3:]
-        point *= self._support3
-        jac_pin = point.reshape(3 * positions.shape[0], -1)
-        return Kinematics(positions, jac_pin @ self._pin_to_params)
+        return Kinematics(
+            *_centres_and_jacobian(jac, q, self._support, self._prismatic, self.pin_source, self.n_params)
+        )

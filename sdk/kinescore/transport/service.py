@@ -25,6 +25,7 @@ from typing import Any
 import zenoh
 
 from kinescore import messages as msg
+from kinescore.filter.cekf import warm_up as warm_up_filter
 from kinescore.sensors.frame import RecordingError
 from kinescore.session import Session
 from kinescore.transport import keys
@@ -76,6 +77,7 @@ class Service:
     ) -> None:
         if frame_rate_hz is not None and not frame_rate_hz > 0:
             raise ValueError(f"frame rate must be positive (Hz), got {frame_rate_hz}")
+        warm_up_filter()  # before any frame: the first frames of the first sessions must not wait for a compiler
         self.zsession = zsession
         self.frame_interval = 0.0 if frame_rate_hz is None else 1.0 / frame_rate_hz
         self.log_path = Path(log_path) if log_path is not None else None

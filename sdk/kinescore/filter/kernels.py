@@ -1,0 +1,197 @@
+"""Compiled inner loops of the CEKF step (numba): the prediction, the bounds and the measurement update.
+
+Why compiled: one step's algebra is ~1.5 MFLOP on the 93-element state, and written with numpy it is
+~50 small calls whose Python overhead (1–3 µs each) costs more than the arithmetic itself. Here each
+stage is one call. The matrix products still go to BLAS (numba's np.dot) and the Cholesky factor to
+LAPACK (np.linalg.cholesky); written out by hand are only what has no library call in numba — the
+structured F P Fᵀ, the forward substitution with the Cholesky factor and the loops over the bounds
+(docs/filter.md, "Implementation"). The numpy formulation they replace is the reference in the tests.
+
+Compiled once per machine and cached next to this file (numba's cache=True); the first CEKF of a
+fresh installation pays a few seconds of compilation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+# Status codes of `update`.
+UPDATE_OK = 0
+UPDATE_NOT_POSITIVE_DEFINITE = 1
+UPDATE_NOT_FINITE = 2
+
+
+@njit(cache=True, nogil=True)
+def predict(x: np.ndarray, p: np.ndarray, sigma2: np.ndarray, dt: float) -> None:
+    """In place: X ← F X, P ← F P Fᵀ + Q (eq. 2, 3, 6) for X = [θ, θ̇, θ̈, L], n = sigma2.size.
+
+    F = I + Δt blocks, so F P adds Δt-weighted θ̇ and θ̈ rows to the θ rows (and θ̈ rows to the θ̇
+    rows), (F P) Fᵀ does the same to the columns; Q sits on the nine (θ, θ̇, θ̈) diagonals. The result
+    is made exactly symmetric.
+    """
+    n, size = sigma2.size, x.size
+    half = 0.5 * dt * dt
+    for i in range(n):
+        x[i] += dt * x[n + i] + half * x[2 * n + i]
+        x[n + i] += dt * x[2 * n + i]
+    for i in range(n):  # θ rows first: they use the θ̇ rows before those change
+        for j in range(size):
+            p[i, j] += dt * p[n + i, j] + half * p[2 * n + i, j]
+    for i in range(n):
+        for j in range(size):
+            p[n + i, j] += dt * p[2 * n + i, j]
+    for i in range(size):
+        for j in range(n):
+            p[i, j] += dt * p[i, n + j] + half * p[i, 2 * n + j]
+        for j in range(n):
+            p[i, n + j] += dt * p[i, 2 * n + j]
+    g = np.array([dt**3 / 6.0, half, dt])
+    for j in range(n):
+        for a in range(3):
+            for b in range(3):
+                p[a * n + j, b * n + j] += sigma2[j] * g[a] * g[b]
+    for i in range(size):
+        for j in range(i):
+            mean = 0.5 * (p[i, j] + p[j, i])
+            p[i, j] = mean
+            p[j, i] = mean
+
+
+@njit(cache=True, nogil=True)
+def clamp(
+    x: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    n_coords: int,
+    moved: np.ndarray,
+    delta: np.ndarray,
+    below: np.ndarray,
+) -> int:
+    """Clamp X into [lower, upper] in place (the restricted gain with W = I); returns how many moved.
+
+    moved[:k], delta[:k] = X̃ − X̂ and below[:k] describe the k clamped components. A coordinate held
+    at a limit stops there (inelastic bound): the parts of its θ̇ and θ̈ pointing out of the range
+    are zeroed, or every prediction would carry it back beyond the limit.
+    """
+    k = 0
+    for i in range(x.size):
+        value = x[i]
+        if value < lower[i]:
+            moved[k], delta[k], below[k] = i, value - lower[i], True
+            x[i] = lower[i]
+            k += 1
+        elif value > upper[i]:
+            moved[k], delta[k], below[k] = i, value - upper[i], False
+            x[i] = upper[i]
+            k += 1
+    for m in range(k):
+        i = moved[m]
+        if i < n_coords:
+            for rate in (n_coords + i, 2 * n_coords + i):
+                if below[m]:
+                    x[rate] = max(x[rate], 0.0)
+                else:
+                    x[rate] = min(x[rate], 0.0)
+    return k
+
+
+@njit(cache=True, nogil=True)
+def update(
+    x: np.ndarray,
+    p: np.ndarray,
+    observed: np.ndarray,
+    jacobian: np.ndarray,
+    predicted: np.ndarray,
+    centres: np.ndarray,
+    usable: np.ndarray,
+    variances: np.ndarray,
+    pelvis_pairs: np.ndarray,
+    pelvis_correlation: float,
+    out_p: np.ndarray,
+) -> tuple[int, np.ndarray, float, float, float]:
+    """The unconstrained measurement update with the usable joint centres.
+
+    `observed`: the state indices of the model parameters (θ and L); `jacobian` (45, n_obs) and
+    `predicted` (15, 3): the kinematics at the prior; `centres` (15, 3): the measurement; `variances`
+    (45,): R's diagonal (inferred centres already inflated); `pelvis_pairs` (k, 2): rows (of the 45)
+    whose errors correlate with `pelvis_correlation`. With S = L Lᵀ and A = L⁻¹ J P⁻[observed, :]:
+    X̃ = X⁻ + Aᵀ L⁻¹ v and P = P⁻ − AᵀA, written into `out_p`.
+
+    Returns (status, X̃, vᵀS⁻¹v, the worst joint's own normalised innovation, the worst joint's
+    distance from its prediction in m).
+    """
+    size, n_obs = x.size, observed.size
+    rows = np.empty(3 * usable.sum(), dtype=np.int64)
+    local = np.full(3 * usable.size, -1, dtype=np.int64)
+    m = 0
+    for c in range(usable.size):
+        if usable[c]:
+            for axis in range(3):
+                rows[m] = 3 * c + axis
+                local[3 * c + axis] = m
+                m += 1
+    jac = np.empty((m, n_obs))
+    rhs_v = np.empty(m)
+    for r in range(m):
+        jac[r, :] = jacobian[rows[r], :]
+        rhs_v[r] = centres[rows[r] // 3, rows[r] % 3] - predicted[rows[r] // 3, rows[r] % 3]
+    p_obs = np.empty((n_obs, size))  # P⁻[observed, :] (= P⁻[:, observed]ᵀ, P symmetric)
+    for a in range(n_obs):
+        p_obs[a, :] = p[observed[a], :]
+    p_oo = np.empty((n_obs, n_obs))
+    for a in range(n_obs):
+        for b in range(n_obs):
+            p_oo[a, b] = p_obs[a, observed[b]]
+    s = np.dot(np.dot(jac, p_oo), jac.T)
+    for r in range(m):
+        s[r, r] += variances[rows[r]]
+    for q in range(pelvis_pairs.shape[0]):
+        i, j = local[pelvis_pairs[q, 0]], local[pelvis_pairs[q, 1]]
+        if i >= 0 and j >= 0:
+            extra = pelvis_correlation * np.sqrt(variances[rows[i]] * variances[rows[j]])
+            s[i, j] += extra
+            s[j, i] += extra
+    # Per joint (before S is factorised): one lost limb shows here long before it moves the frame's NIS.
+    worst_joint, worst_offset = 0.0, 0.0
+    for c in range(m // 3):
+        normalised, squared = 0.0, 0.0
+        for axis in range(3):
+            r = 3 * c + axis
+            normalised += rhs_v[r] * rhs_v[r] / s[r, r]
+            squared += rhs_v[r] * rhs_v[r]
+        worst_joint = max(worst_joint, normalised)
+        worst_offset = max(worst_offset, np.sqrt(squared))
+    try:
+        chol = np.linalg.cholesky(s)
+    except Exception:  # numba cannot bind the exception; LAPACK's only failure here is "not PD"
+        return UPDATE_NOT_POSITIVE_DEFINITE, x.copy(), 0.0, worst_joint, worst_offset
+    # Forward substitution L [W | w] = [J | v] (row by row: each row's inner loop is contiguous).
+    for i in range(m):
+        for k in range(i):
+            factor = chol[i, k]
+            for c in range(n_obs):
+                jac[i, c] -= factor * jac[k, c]
+            rhs_v[i] -= factor * rhs_v[k]
+        inverse_pivot = 1.0 / chol[i, i]
+        for c in range(n_obs):
+            jac[i, c] *= inverse_pivot
+        rhs_v[i] *= inverse_pivot
+    a = np.dot(jac, p_obs)  # (m, size)
+    nis_sum = np.dot(rhs_v, rhs_v)
+    x_new = x + np.dot(rhs_v, a)
+    out_p[:, :] = np.dot(a.T, a)
+    for i in range(size):
+        for j in range(size):
+            out_p[i, j] = p[i, j] - out_p[i, j]
+    if not np.isfinite(nis_sum + x_new.sum()):
+        return UPDATE_NOT_FINITE, x_new, nis_sum, worst_joint, worst_offset
+    return UPDATE_OK, x_new, nis_sum, worst_joint, worst_offset
+
+
+@njit(cache=True, nogil=True)
+def add_restricted_gain_term(p: np.ndarray, moved: np.ndarray, delta: np.ndarray, k: int, nis_sum: float) -> None:
+    """Joseph form of the restricted gain: P += δδᵀ / (vᵀS⁻¹v) on the k moved components, δ = X̃ − X̂."""
+    for a in range(k):
+        for b in range(k):
+            p[moved[a], moved[b]] += delta[a] * delta[b] / nis_sum
