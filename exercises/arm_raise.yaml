@@ -24,7 +24,9 @@ repetition:
     both: {coordinates: [shoulder_elevation_r, shoulder_elevation_l], combine: mean}
     left: {coordinates: [shoulder_elevation_l]}
     right: {coordinates: [shoulder_elevation_r]}
-  start: {fraction: 0.3}
+  # 25 %, not 30 %: a partial raise (a third of the usual height) must start a repetition to be reported
+  # as partial; on scripted sessions the filter reads such raises 5–10° low (3 of 5 seeds missed at 30 %).
+  start: {fraction: 0.25}
   end: {fraction: 0.15}
   min_duration: 0.8
   refractory: 0.3

@@ -28,16 +28,20 @@ EXERCISES = {
     "sit_to_stand": (1, 1.72, [RepSpec(), RepSpec(), RepSpec(partial=True), RepSpec(pause_s=0.5)]),
     "hurdle_step": (2, 1.68, [RepSpec(), RepSpec(), RepSpec(partial=True), RepSpec(), RepSpec()]),
 }
-# Measured with the CEKF and tuning_profiles/*.json of 2026-12-13 (see the report of issue 4).
+# Measured with the CEKF and tuning_profiles/*.json of 2026-12-13 (see the report of issue 4). What fails
+# here fails on the filter's angles: with noise="none" the same sessions count exactly.
 FILTER_LIMITED = {
-    "trunk_tilt_frontal": "CEKF splits the side bend between lumbar_bending (13.7° RMS error) and pelvis_list "
-    "(11.6°); their sum is within 5.2° RMS but spikes make extra repetitions",
-    "arm_raise": "CEKF arm angles near overhead: partial raises reach the counted level, extra repetitions",
+    "trunk_tilt_frontal": "CEKF overshoots the partial side bend (true amplitude ~10°, read 18.1° against the "
+    "partial level 18°: counted as full); on other seeds the bends' returns are late (0.57–0.67 s) or a spike "
+    "makes an extra repetition",
 }
-ROM_ERROR = (
-    "ROM of the primary joint is 2–27° off the truth with paper-level noise (knee_angle_r: deep squat −23/+2/−4°, "
-    "sit-to-stand +9/+17/+23°): within 5° is out of reach until the filter's angles improve"
-)
+ROM_ERROR = {
+    "deep_squat": "CEKF knee_angle_r ROM −23/+2/−4° off the truth (rep 0 reads ~20° low over the whole 1 s at the "
+    "bottom: a slow filter error, not noise at the peak, so smoothing the window cannot remove it); noise='none' "
+    "gives +2.7°, camera-fixed offsets alone up to −10°",
+    "sit_to_stand": "CEKF knee_angle_r ROM +9/+17/+23° off the truth (the filter rings ±4° around the stand-up even "
+    "with noise='none': ROM +5°)",
+}
 
 
 @dataclass
@@ -60,12 +64,12 @@ def run_session(exercise: str, reps, seed: int, height: float, **synth) -> Ran:
 
 
 # Measured failures with the current CEKF (xfail, not strict: they pass once the filter's angles allow it).
-COUNT_FAILS = {
-    "stepping": "the partial step's event comes 0.63 s after its scripted end (limit 0.5 s): its return is slow",
-    "trunk_tilt_sagittal": "the partial bend is counted as full: CEKF lumbar_extension ROM overshoots by ~5°",
-}
+# Empty today. stepping passes with the filter of commit 95eaa47 (the partial step's event 0.14 s after its end)
+# but hangs on the filter's numerics: with that of 32b2e1c the event came 0.63 s after (limit 0.5 s).
+COUNT_FAILS: dict[str, str] = {}
 STILL_FAILS = {
-    "shoulder_abduction": "CEKF arm angles wander at rest",
+    "shoulder_abduction": "CEKF arm angles wander at rest: the mean elevation signal spans 7–44° (true ~8°) and one "
+    "28° excursion is reported as a partial repetition",
 }
 START_FAILS = {("sit_to_stand", "mid"): "an extra partial repetition (CEKF knee overshoot while seated)"}
 
@@ -97,8 +101,13 @@ def test_counts_partials_and_event_delay(sessions, exercise) -> None:
         assert abs(rep.t_start - truth.t_start) < 1.0  # a minimum-jerk start leaves rest slowly
 
 
-@pytest.mark.xfail(reason=ROM_ERROR, strict=False)
-@pytest.mark.parametrize("exercise", ["deep_squat", "sit_to_stand", "trunk_tilt_sagittal"])
+@pytest.mark.parametrize(
+    "exercise",
+    [
+        pytest.param(e, marks=_marks(e, ROM_ERROR, limited=False))
+        for e in ("deep_squat", "sit_to_stand", "trunk_tilt_sagittal")
+    ],
+)
 def test_rom_of_the_primary_joint_within_5_degrees(sessions, exercise) -> None:
     got = ran(sessions, exercise)
     for rep, truth in zip(got.reps, got.truth, strict=True):

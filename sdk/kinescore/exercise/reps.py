@@ -211,7 +211,14 @@ class _SideDetector:
             # lower (the first rest seen was not rest), only after a long quiet stretch.
             long_quiet = self.still_since is not None and t - self.still_since >= self.rest_time
             slightly_lower = self.baseline is not None and self.baseline - self.end_level <= still < self.baseline
-            believable_after_quiet = self.baseline is not None and long_quiet and still < self.baseline + self.end_level
+            # ... and not while the signal is already leaving that level: a slow start from rest would
+            # otherwise lift the baseline under the repetition it begins (a partial one then never starts).
+            believable_after_quiet = (
+                self.baseline is not None
+                and long_quiet
+                and still < self.baseline + self.end_level
+                and s <= still + self.rest_band / 3
+            )
             if self.baseline is None or slightly_lower or believable_after_quiet:
                 self.baseline = still
         if self.baseline is None:
