@@ -262,6 +262,14 @@ def test_frame_json_object() -> None:
         ({"t": 0, "joint": {}}, "unknown frame field 'joint' (did you mean 'joints'?)"),
         ({"t": 0, "joints": {}, "schema": 2}, "frame schema 2 is not supported"),
         ([1, 2], "must be a JSON object"),
+        # The same with float times and coordinates, the shape a live sensor sends (the fast path's input).
+        ({"t": 0.5, "joints": {"HandRigth": [0.0, 0.0, 1.0]}}, "unknown joint 'HandRigth'"),
+        ({"t": 0.5, "joints": {"Head": [0.0, 1.0]}}, "joints.Head: expected [x, y, z]"),
+        ({"t": 0.5, "joints": {"Head": [0.0, "1.0", 1.0]}}, "joints.Head[1]: '1.0' is not a number"),
+        ({"t": 0.5, "joints": {"Head": [0.0, True, 1.0]}}, "joints.Head[1]: True is not a number"),
+        ({"t": 0.5, "joints": {"Head": [0.0, 1.0, 1e999]}}, "joints.Head[2]: infinite coordinate"),
+        ({"t": 0.5, "joints": {"Head": [0.0, 1.0, 1.0]}, "tracking": {"Head": 2}}, "tracking.Head: 2 is not one of"),
+        ({"t": 1e999, "joints": {"Head": [0.0, 1.0, 1.0]}}, "field 't': inf is not a finite number"),
     ],
 )
 def test_frame_from_json_errors(obj: object, fragment: str) -> None:
@@ -416,3 +424,24 @@ def test_missing_file_and_directory(tmp_path: Path) -> None:
     gz.write_bytes(gzip.compress(write_jsonl(read_recording(KIMORE), tmp_path / "rec.jsonl").read_bytes()))
     assert detect_format(gz) == "jsonl"
     np.testing.assert_array_equal(read_recording(gz).positions(), read_recording(KIMORE).positions())
+
+
+def test_well_formed_fast_path_equals_the_field_by_field_reading() -> None:
+    """Sensor messages take a wholesale-checked path; it must read exactly what the checked one reads."""
+    from kinescore.sensors.readers import jsonl
+    from kinescore.synth import synthesize
+
+    objs = []
+    for k, frame in enumerate(synthesize("stepping", reps=2, seed=3, noise="paper").recording.frames[::5]):
+        positions, tracking = frame.positions.copy(), frame.tracking.copy()
+        positions[k % 25] = np.nan  # a joint not delivered
+        tracking[(k + 3) % 25] = TrackingState.INFERRED
+        objs.append(json.loads(json.dumps(frame_to_json(Frame(frame.t, positions, tracking)))))
+    assert all(len(o["joints"]) == 24 for o in objs) and all("inferred" in o["tracking"].values() for o in objs)
+    for obj in objs:
+        fast = jsonl._well_formed_frame(obj, 1.0)
+        assert fast is not None
+        checked = jsonl._checked_frame(obj, "<test>", None, 1.0)
+        assert fast.t == checked.t
+        np.testing.assert_array_equal(fast.positions, checked.positions)
+        np.testing.assert_array_equal(fast.tracking, checked.tracking)

@@ -98,6 +98,7 @@ class FilterOutput:
     active_constraints: tuple[str, ...]  # e.g. ("knee_angle_r:upper",)
     nis: float | None  # normalised innovation squared vᵀS⁻¹v / m; None when nothing was measured
     n_used: int  # joint centres used in the update
+    n_inferred: int  # of those, the ones the sensor inferred (used with R inflated)
     reinitialised: str | None  # why the filter (re)started at this frame, if it did
     predicted_only: bool  # no usable joint centre: the estimate is the prediction
 
@@ -177,6 +178,7 @@ class ConstrainedEKF:
         self._worst_offset = 0.0
         self._offset_frames = 0
         self._updates = 0
+        self._n_inferred = 0
 
     # --- set-up ------------------------------------------------------------------------------
 
@@ -368,8 +370,9 @@ class ConstrainedEKF:
         else:
             states = np.asarray(states)
             usable &= states != _NOT_TRACKED
-            inferred = states == _INFERRED
+            inferred = (states == _INFERRED) & usable
         n_used = int(usable.sum())
+        self._n_inferred = int(np.count_nonzero(inferred))
         if self._has_bias or n_used < N_JOINT_CENTRES:
             centres = np.where(usable[:, None], centres - self._bias, np.nan)
 
@@ -447,7 +450,15 @@ class ConstrainedEKF:
     ) -> FilterOutput:
         nc = self.n_coords
         return FilterOutput(
-            t, self.params, self.x[nc : 2 * nc].copy(), active, nis, n_used, reason, predicted_only=predicted_only
+            t,
+            self.params,
+            self.x[nc : 2 * nc].copy(),
+            active,
+            nis,
+            n_used,
+            self._n_inferred,
+            reason,
+            predicted_only=predicted_only,
         )
 
     def _record(self, t: float, dt: float, x_prior: np.ndarray | None, p_prior: np.ndarray | None) -> None:

@@ -11,13 +11,13 @@ Repetition signals and ROM of arm-raising exercises use it.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
-
-import numpy as np
 
 
 def _elevation(flexion: float, adduction: float) -> float:
-    return float(np.arccos(np.clip(np.cos(flexion) * np.cos(adduction), -1.0, 1.0)))
+    # Scalars, every frame of a live session: math rather than numpy (a fifth of the cost).
+    return math.acos(max(-1.0, min(1.0, math.cos(flexion) * math.cos(adduction))))
 
 
 # name -> (the coordinates it is computed from, the function of those coordinates in radians)

@@ -20,7 +20,7 @@ from kinescore.exercise import Profile, RepCompleted, RepetitionDetector, SetCom
 from kinescore.filter import ConstrainedEKF, FilterTuning
 from kinescore.model import BodyModel, derived_angles
 from kinescore.sensors import Frame, TrackingState
-from kinescore.sensors.mapping import CAMERA_TO_MODEL, MODEL_JOINT_CENTRES, model_measurement
+from kinescore.sensors.mapping import CAMERA_TO_MODEL, MODEL_JOINT_CENTRES, N_JOINT_CENTRES, model_measurement
 from kinescore.session.results import (
     FilterReinitialised,
     FrameResult,
@@ -95,6 +95,8 @@ class Session:
         self._last_measured: float | None = None
         self._tracking_lost = False
         self._reps: list[RepCompleted] = []
+        self._counted = 0  # counted (not partial) repetitions and the sum of their scores, for status()
+        self._score_sum = 0.0
         self._set_done = False
         self._finished = False
 
@@ -127,46 +129,65 @@ class Session:
             return self._skip(t, f"frame at t={t:.4f} s could not be used: {exc}")
 
     def _push(self, frame: Frame) -> FrameResult:
+        # Results are built with model_construct: every field comes from this code, already of its type,
+        # and validating ~40 floats per frame again was a fifth of a live session's cost.
         t = frame.t
         centres, states = model_measurement(frame.positions, frame.tracking)
         out = self.filter.step(t, centres, states)
         self._frames += 1
         self._t_first = t if self._t_first is None else self._t_first
         self._t_last = t
-        events: list = []
-        usable = np.isfinite(centres).all(axis=1) & (states != TrackingState.NOT_TRACKED)
-        quality = TrackingQuality(
-            tracked=int(np.sum(usable & (states == TrackingState.TRACKED))),
-            inferred=int(np.sum(usable & (states == TrackingState.INFERRED))),
-            missing=int(np.sum(~usable)),
+        if out is None:  # not initialised: the filter did not look at the centres
+            usable = np.isfinite(centres).all(axis=1) & (states != TrackingState.NOT_TRACKED)
+            n_usable = int(np.count_nonzero(usable))
+            inferred = int(np.count_nonzero(usable & (states == TrackingState.INFERRED)))
+        else:
+            n_usable, inferred = out.n_used, out.n_inferred
+        quality = TrackingQuality.model_construct(
+            tracked=n_usable - inferred,
+            inferred=inferred,
+            missing=N_JOINT_CENTRES - n_usable,
+            nis=None,
+            predicted_only=False,
         )
-        events.extend(self._tracking_events(t, bool(usable.any())))
+        events: list = self._tracking_events(t, n_usable > 0)
         if out is None:  # not initialised yet (nobody in view)
-            return FrameResult(session_id=self.session_id, t=t, quality=quality, events=events)
+            return FrameResult.model_construct(
+                session_id=self.session_id,
+                t=t,
+                angles_deg={},
+                lengths_m={},
+                active_constraints=[],
+                quality=quality,
+                events=events,
+                skipped=False,
+                error=None,
+            )
         self._frames_used += 1
         quality.nis = out.nis if out.nis is None or math.isfinite(out.nis) else None
         quality.predicted_only = out.predicted_only
         if out.reinitialised and self._frames_used > 1:
             self._reinitialisations += 1
             events.append(FilterReinitialised(t=t, reason=out.reinitialised))
-        coords = out.params[: self.model.n_coords]
-        angles = {name: float(v) for name, v in zip(self._coordinates, coords, strict=True)}
+        n_coords = self.model.n_coords
+        coords = out.params[:n_coords]
+        angles = dict(zip(self._coordinates, coords.tolist(), strict=True))
         derived = derived_angles(angles)
         events.extend(self._detect(self.detector.update(t, {**angles, **derived}, valid=not out.predicted_only)))
         degrees = np.where(self._rotation, np.degrees(coords), coords)
-        angles_deg = {name: round(float(v), 4) for name, v in zip(self._coordinates, degrees, strict=True)}
-        angles_deg.update({name: round(float(np.degrees(v)), 4) for name, v in derived.items()})
-        return FrameResult(
+        angles_deg = dict(zip(self._coordinates, np.round(degrees, 4).tolist(), strict=True))
+        angles_deg.update({name: round(math.degrees(v), 4) for name, v in derived.items()})
+        lengths = np.round(out.params[n_coords:], 5).tolist()
+        return FrameResult.model_construct(
             session_id=self.session_id,
             t=t,
             angles_deg=angles_deg,
-            lengths_m={
-                name: round(float(v), 5)
-                for name, v in zip(self.model.length_names, out.params[self.model.n_coords :], strict=True)
-            },
+            lengths_m=dict(zip(self.model.length_names, lengths, strict=True)),
             active_constraints=list(out.active_constraints),
             quality=quality,
             events=events,
+            skipped=False,
+            error=None,
         )
 
     def _tracking_events(self, t: float, measured: bool) -> list:
@@ -190,6 +211,9 @@ class Session:
         for event in events:
             if isinstance(event, RepCompleted):
                 self._reps.append(event)
+                if not event.partial:
+                    self._counted += 1
+                    self._score_sum += event.score.total
             elif isinstance(event, SetCompleted):
                 self._set_done = True
         return events
@@ -207,16 +231,15 @@ class Session:
         return self.summary()
 
     def status(self) -> SessionStatus:
-        counted = [r for r in self._reps if not r.partial]
+        """Where the session stands (cheap: a live service asks after every frame)."""
         state = "finished" if self.done else ("running" if self._frames_used else "waiting")
-        score = float(np.mean([r.score.total for r in counted])) if counted else None
-        return SessionStatus(
+        return SessionStatus.model_construct(
             session_id=self.session_id,
             exercise=self.exercise,
             state=state,
-            reps_done=len(counted),
+            reps_done=self._counted,
             reps_target=self.reps_target,
-            score=score,
+            score=self._score_sum / self._counted if self._counted else None,
             t=self._t_last,
         )
 

@@ -135,7 +135,6 @@ def bench_latency(
     behind_ms: float = 100.0,
     skip_latency: bool = False,
     log: Any = None,
-    workers: int = 2,
 ) -> dict[str, Any]:
     """Run both measurements against one fresh service process; returns the figures."""
     level_frames = int((step_s + 1.0) * rate_hz)
@@ -144,8 +143,8 @@ def bench_latency(
     needed = max(n_frames, level_frames * len(ramp) + STAGGER_SPAN)
     frames = scripted_frames(EXERCISE, reps=10, seed=0, min_frames=needed)
     payloads = [(f.t, encode_sensor_frame(f)) for f in frames]
-    service = ServiceProcess(["--workers", str(workers)])
-    result: dict[str, Any] = {"rate_hz": rate_hz, "cpu_count": os.cpu_count(), "workers": workers}
+    service = ServiceProcess()
+    result: dict[str, Any] = {"rate_hz": rate_hz, "cpu_count": os.cpu_count()}
     try:
         with open_session(zenoh_config("peer", connect=[service.endpoint])) as zsession:
             probe = LatencyProbe(zsession)
@@ -208,7 +207,6 @@ def register_latency(bench_parser: argparse.ArgumentParser) -> None:
         "--behind-ms", type=float, default=100.0, help="latency: median latency at a level's end above this = behind"
     )
     group.add_argument("--skip-single", action="store_true", help="latency: only the ramp")
-    group.add_argument("--workers", type=int, default=2, help="latency: the service's session threads (default 2)")
     delegate = bench_parser.get_default("func")
 
     def run(args: argparse.Namespace) -> int:
@@ -223,7 +221,6 @@ def register_latency(bench_parser: argparse.ArgumentParser) -> None:
             args.behind_ms,
             args.skip_single,
             log=sys.stderr,
-            workers=args.workers,
         )
         if args.json:
             print(json.dumps(result))

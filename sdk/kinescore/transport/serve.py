@@ -37,7 +37,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--log", metavar="PATH", type=Path, help="JSONL file finished sessions are appended to")
     parser.add_argument("--no-log", action="store_true", help="do not write the session log")
-    parser.add_argument("--workers", type=int, default=2, help="threads running sessions (default 2)")
     parser.set_defaults(func=run)
 
 
@@ -62,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     threadpool_limits(1)
     config = config_from_args(args)
     zsession = open_session(config)
-    service = Service(zsession, frame_rate_hz=args.frame_rate, log_path=log_path, workers=args.workers)
+    service = Service(zsession, frame_rate_hz=args.frame_rate, log_path=log_path)
     try:
         if args.sensor is not None:
             request = {"sensor_id": args.sensor, "exercise": args.exercise, "session_id": args.session_id}

@@ -1,9 +1,11 @@
 """The kinescore service on a Zenoh session: sensor frames in, live scores out, many sessions at once.
 
-Zenoh callbacks only hand work over: a sensor frame goes to the mailbox of every session using that
-sensor, and a small thread pool drains the mailboxes, one session at a time per thread, so that each
-Session sees its frames in order and is never touched by two threads at once (a lock per session also
-guards the summary queryable and control). Sessions do not depend on any client: they live until
+Sensor frames wait in a Zenoh FIFO channel (in Rust: a frame arriving needs no Python and no GIL) and
+one thread takes them out in arrival order and runs every session using that sensor, so that each
+Session sees its frames in order (a lock per session also guards the summary queryable and control).
+One thread, not a pool: a session's work is Python that holds the GIL, and two threads taking turns
+with it ran 36 % more CPU per frame than one, and Zenoh callbacks handing frames to a pool cost a GIL
+hand-over per frame on top (docs/protocol.md, "Load"). Sessions do not depend on any client: they live until
 their set is complete, a stop request, or the service's shutdown, and each finished session is
 published, kept for late summary queries and appended to a JSONL log.
 """
@@ -15,7 +17,7 @@ import os
 import threading
 import time
 import uuid
-from collections import OrderedDict, deque
+from collections import OrderedDict
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -33,9 +35,9 @@ from kinescore.transport import keys
 log = logging.getLogger("kinescore.serve")
 JSON = zenoh.Encoding.APPLICATION_JSON
 STATUS_HEARTBEAT_S = 1.0
-MAILBOX_BATCH = 4  # frames one session processes before letting the next session have the thread
+FRAME_QUEUE = 8192  # sensor frames Zenoh holds for the frame thread; when full, Zenoh pushes back (no loss)
 FINISHED_KEPT = 1000  # finished sessions whose summary stays queryable
-BACKLOG_WARNING = 90  # frames queued for one session (3 s at 30 Hz) that get a warning in the log
+BEHIND_WARNING_S = 3.0  # a session this far behind its sensor's clock gets a warning in the log
 
 
 @dataclass(eq=False)
@@ -47,10 +49,9 @@ class _Live:
     publishers: dict[str, zenoh.Publisher]
     token: zenoh.LivelinessToken
     lock: threading.Lock = field(default_factory=threading.Lock)  # guards `session`
-    mailbox: deque[bytes] = field(default_factory=deque)
-    mailbox_lock: threading.Lock = field(default_factory=threading.Lock)
-    scheduled: bool = False
     finished: bool = False
+    clock: tuple[float, float] | None = None  # (sensor time, monotonic time) of its first frame
+    behind: bool = False  # warned that it runs behind its sensor
     last_frame_sent: float = -float("inf")
     last_status: tuple[Any, ...] = ()
     last_status_sent: float = -float("inf")
@@ -73,7 +74,6 @@ class Service:
         *,
         frame_rate_hz: float | None = None,
         log_path: str | Path | None = None,
-        workers: int = 2,
     ) -> None:
         if frame_rate_hz is not None and not frame_rate_hz > 0:
             raise ValueError(f"frame rate must be positive (Hz), got {frame_rate_hz}")
@@ -86,15 +86,16 @@ class Service:
         self._by_sensor: dict[str, list[_Live]] = {}
         self._finished: OrderedDict[str, msg.SummaryMessage] = OrderedDict()
         self._log_lock = threading.Lock()
-        self._pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="kinescore-session")
         self._control = ThreadPoolExecutor(max_workers=1, thread_name_prefix="kinescore-control")
         self._closed = False
+        self._drain_deadline = float("inf")
         self._rejected_logged: dict[str, float] = {}
-        # Run on Zenoh's own thread (not a Python thread of its own): one thread hand-off less per frame,
-        # and the callback only files the frame in mailboxes. Never call Zenoh while holding self._lock.
-        self._sensor_subscriber = zsession.declare_subscriber(
-            keys.ALL_SENSORS, zenoh.handlers.Callback(self._on_sensor_frame, indirect=False)
-        )
+        # The frame thread stops at this key (on the subscription, local to this Zenoh session, no sensor's):
+        # a subscriber cannot be undeclared while a thread waits in its recv().
+        self._stop_key = keys.sensor_key(f"stop-{uuid.uuid4().hex}")
+        self._sensor_subscriber = zsession.declare_subscriber(keys.ALL_SENSORS, zenoh.handlers.FifoChannel(FRAME_QUEUE))
+        self._frame_thread = threading.Thread(target=self._receive_frames, name="kinescore-frames", daemon=True)
+        self._frame_thread.start()
         self._queryables = [
             zsession.declare_queryable(keys.ALL_SUMMARIES, self._on_summary_query),
             zsession.declare_queryable(keys.PROFILES, self._on_profiles_query),
@@ -192,57 +193,46 @@ class Service:
                 return []
             self._closed = True
             running = list(self._running.values())
-        self._sensor_subscriber.undeclare()
-        deadline = time.monotonic() + drain_s
-        while time.monotonic() < deadline and any(live.scheduled for live in running):
-            time.sleep(0.005)
+        # Frames already queued go through (the stop key queues behind them), for at most drain_s.
+        self._drain_deadline = time.monotonic() + drain_s
+        self.zsession.put(self._stop_key, b"", allowed_destination=zenoh.Locality.SESSION_LOCAL)
+        self._frame_thread.join(drain_s + 1.0)
+        if not self._frame_thread.is_alive():
+            self._sensor_subscriber.undeclare()
         summaries = []
         for live in running:
             with live.lock:
                 summaries.append(self._finalise(live, reason="shutdown"))
         for queryable in self._queryables:
             queryable.undeclare()
-        self._pool.shutdown(wait=False, cancel_futures=True)
         self._control.shutdown(wait=False, cancel_futures=True)
         return summaries
 
     # -------------------------------------------------------------------------------- frames in
 
-    def _on_sensor_frame(self, sample: zenoh.Sample) -> None:
-        sensor_id = keys.chunk(sample.key_expr, 2)
-        with self._lock:
-            targets = self._by_sensor.get(sensor_id)
-            if not targets:
-                return
-            targets = list(targets)
-        payload = sample.payload.to_bytes()
-        for live in targets:
-            with live.mailbox_lock:
-                live.mailbox.append(payload)
-                backlog = len(live.mailbox)
-                if live.scheduled:
-                    if backlog == BACKLOG_WARNING:  # once per build-up: the service cannot keep up
-                        log.warning("session %s is %d frames behind its sensor", live.session_id, backlog)
-                    continue
-                live.scheduled = True
-            self._pool.submit(self._drain, live)
-
-    def _drain(self, live: _Live) -> None:
-        for _ in range(MAILBOX_BATCH):
-            with live.mailbox_lock:
-                if not live.mailbox:
-                    live.scheduled = False
-                    return
-                payload = live.mailbox.popleft()
+    def _receive_frames(self) -> None:
+        """The frame thread: every sensor frame, in arrival order, through the sessions on its sensor."""
+        subscriber = self._sensor_subscriber
+        while True:
             try:
-                with live.lock:
-                    self._process(live, payload)
-            except Exception:  # a bug must not silence the session's other frames, nor other sessions
-                log.exception("session %s: frame processing failed", live.session_id)
-        try:
-            self._pool.submit(self._drain, live)  # more waiting: let the other sessions' frames go first
-        except RuntimeError:  # pool shut down
-            live.scheduled = False
+                sample = subscriber.recv()  # waits in Rust, without the GIL
+            except Exception:  # the channel closed with the Zenoh session
+                return
+            key = str(sample.key_expr)
+            if key == self._stop_key or time.monotonic() > self._drain_deadline:
+                return
+            with self._lock:
+                targets = self._by_sensor.get(keys.chunk(key, 2))
+                if not targets:
+                    continue
+                targets = list(targets)
+            payload = sample.payload.to_bytes()
+            for live in targets:
+                try:
+                    with live.lock:
+                        self._process(live, payload)
+                except Exception:  # a bug must not silence the session's other frames, nor other sessions
+                    log.exception("session %s: frame processing failed", live.session_id)
 
     def _process(self, live: _Live, payload: bytes) -> None:
         if live.finished:
@@ -257,6 +247,14 @@ class Service:
         if result.skipped and result.error:
             self._reject(live, frame.t, result.error)
         now = time.monotonic()
+        if live.clock is None:
+            live.clock = (frame.t, now)
+        elif (now - live.clock[1]) - (frame.t - live.clock[0]) > BEHIND_WARNING_S:
+            if not live.behind:  # once per build-up: the service cannot keep up
+                log.warning("session %s runs %.0f s behind its sensor", live.session_id, BEHIND_WARNING_S)
+            live.behind = True
+        else:
+            live.behind = False
         if now - live.last_frame_sent >= self.frame_interval:
             live.last_frame_sent = now
             live.publishers["frame"].put(msg.encode(msg.wrap(msg.FrameMessage, result)))
