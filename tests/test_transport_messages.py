@@ -46,6 +46,8 @@ def test_sensor_frame_is_a_jsonl_line_and_bad_ones_say_why() -> None:
         msg.decode_sensor_frame(b"\xff\xfe")
     with pytest.raises(RecordingError, match="NaN is not valid JSON"):
         msg.decode_sensor_frame(b'{"t": 1, "joints": {"SpineBase": [NaN, 0, 2]}}')
+    with pytest.raises(RecordingError, match=r"joints.SpineBase\[0\]: infinite coordinate"):
+        msg.decode_sensor_frame(b'{"t": 1.0, "joints": {"SpineBase": [1e999, 0.0, 2.0]}}')
 
 
 def test_session_results_wrap_into_messages(session_run) -> None:
@@ -53,6 +55,9 @@ def test_session_results_wrap_into_messages(session_run) -> None:
     frame_messages = [json.loads(msg.encode(msg.wrap(msg.FrameMessage, r))) for r in results]
     assert all(m["schema"] == 1 and m["session_id"] == "abc123" for m in frame_messages)
     assert msg.FrameMessage.model_validate(frame_messages[-1]).angles_deg == results[-1].angles_deg
+    # The service's fast encoder writes the same JSON, events and all.
+    assert [json.loads(msg.encode_frame(r)) for r in results] == frame_messages
+    assert any(m["events"] for m in frame_messages)
     reps = [e for r in results for e in r.events if e.type == "rep_completed"]
     assert len(reps) == 2
     rep_messages = [json.loads(msg.encode(msg.rep_message(e, "abc123", "deep_squat"))) for e in reps]

@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 from typing import Annotated, Any, Literal, Union, get_args
 
+import orjson
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, field_validator
 
 from kinescore.exercise.events import RepCompleted
@@ -60,11 +61,18 @@ def encode_sensor_frame(frame: Frame) -> bytes:
 def decode_sensor_frame(payload: bytes | str, source: str = "<message>") -> Frame:
     """A sensor message -> Frame; RecordingError (naming `source` and the field) if it is not one."""
     try:
-        obj = json.loads(payload, parse_constant=_reject_constant)  # NaN is not JSON, as in a recording
+        obj = orjson.loads(payload)  # 5× faster than json for the service's every frame; rejects NaN too
+    except orjson.JSONDecodeError:
+        obj = _json_or_error(payload, source)  # json says what is wrong (or reads 1e999, which orjson refuses)
+    return frame_from_json(obj, source=source)
+
+
+def _json_or_error(payload: bytes | str, source: str) -> Any:
+    try:
+        return json.loads(payload, parse_constant=_reject_constant)  # NaN is not JSON, as in a recording
     except (ValueError, UnicodeDecodeError) as exc:
         reason = exc.msg if isinstance(exc, json.JSONDecodeError) else str(exc)
         raise RecordingError(source, f"not valid JSON: {reason}") from None
-    return frame_from_json(obj, source=source)
 
 
 # ------------------------------------------------------------------------------------------ session out
@@ -259,6 +267,18 @@ def check_exercise(exercise: str) -> str:
 def encode(message: BaseModel) -> bytes:
     """A message as the JSON bytes sent over Zenoh (aliases, i.e. `schema`, as field names)."""
     return message.model_dump_json(by_alias=True).encode()
+
+
+def encode_frame(result: FrameResult) -> bytes:
+    """`encode(wrap(FrameMessage, result))`, serialised by orjson from the result's fields: the same JSON
+    (a test holds them equal) at a fifth of the cost, for the message every session sends every frame."""
+    return orjson.dumps({"schema": SCHEMA_VERSION, **result.__dict__}, default=_model_json)
+
+
+def _model_json(value: Any) -> Any:
+    if isinstance(value, BaseModel):
+        return value.model_dump(mode="json", by_alias=True)
+    raise TypeError(f"{type(value).__name__} is not JSON serialisable")
 
 
 def wrap(message_type: type[BaseModel], model: BaseModel, **fields: Any) -> BaseModel:

@@ -230,16 +230,23 @@ class Session:
             self._finished = True
         return self.summary()
 
-    def status(self) -> SessionStatus:
-        """Where the session stands (cheap: a live service asks after every frame)."""
+    @property
+    def progress(self) -> tuple[str, int, int, float | None]:
+        """(state, reps done, reps target, mean score): what `status()` says but the time; a live service
+        compares it after every frame and publishes a status when it changes."""
         state = "finished" if self.done else ("running" if self._frames_used else "waiting")
+        return state, self._counted, self.reps_target, self._score_sum / self._counted if self._counted else None
+
+    def status(self) -> SessionStatus:
+        """Where the session stands."""
+        state, reps_done, reps_target, score = self.progress
         return SessionStatus.model_construct(
             session_id=self.session_id,
             exercise=self.exercise,
             state=state,
-            reps_done=self._counted,
-            reps_target=self.reps_target,
-            score=self._score_sum / self._counted if self._counted else None,
+            reps_done=reps_done,
+            reps_target=reps_target,
+            score=score,
             t=self._t_last,
         )
 

@@ -135,6 +135,7 @@ def bench_latency(
     behind_ms: float = 100.0,
     skip_latency: bool = False,
     log: Any = None,
+    threads: int | None = None,
 ) -> dict[str, Any]:
     """Run both measurements against one fresh service process; returns the figures."""
     level_frames = int((step_s + 1.0) * rate_hz)
@@ -143,8 +144,8 @@ def bench_latency(
     needed = max(n_frames, level_frames * len(ramp) + STAGGER_SPAN)
     frames = scripted_frames(EXERCISE, reps=10, seed=0, min_frames=needed)
     payloads = [(f.t, encode_sensor_frame(f)) for f in frames]
-    service = ServiceProcess()
-    result: dict[str, Any] = {"rate_hz": rate_hz, "cpu_count": os.cpu_count()}
+    service = ServiceProcess([] if threads is None else ["--threads", str(threads)])
+    result: dict[str, Any] = {"rate_hz": rate_hz, "cpu_count": os.cpu_count(), "service_threads": threads}
     try:
         with open_session(zenoh_config("peer", connect=[service.endpoint])) as zsession:
             probe = LatencyProbe(zsession)
@@ -206,6 +207,7 @@ def register_latency(bench_parser: argparse.ArgumentParser) -> None:
     group.add_argument(
         "--behind-ms", type=float, default=100.0, help="latency: median latency at a level's end above this = behind"
     )
+    group.add_argument("--threads", type=int, default=None, help="latency: the service's frame threads (its default)")
     group.add_argument("--skip-single", action="store_true", help="latency: only the ramp")
     delegate = bench_parser.get_default("func")
 
@@ -221,6 +223,7 @@ def register_latency(bench_parser: argparse.ArgumentParser) -> None:
             args.behind_ms,
             args.skip_single,
             log=sys.stderr,
+            threads=args.threads,
         )
         if args.json:
             print(json.dumps(result))

@@ -15,6 +15,9 @@ from typing import Literal
 
 import zenoh
 
+# Threads of a service running sessions (each sensor's sessions on one of them): docs/protocol.md, "Load".
+FRAME_THREADS = 2
+
 Mode = Literal["peer", "client", "router"]
 MODES: tuple[str, ...] = ("peer", "client", "router")
 

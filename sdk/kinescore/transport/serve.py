@@ -14,7 +14,7 @@ import sys
 import threading
 from pathlib import Path
 
-from kinescore.transport.config import add_zenoh_arguments, config_from_args, open_session
+from kinescore.transport.config import FRAME_THREADS, add_zenoh_arguments, config_from_args, open_session
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -37,7 +37,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--log", metavar="PATH", type=Path, help="JSONL file finished sessions are appended to")
     parser.add_argument("--no-log", action="store_true", help="do not write the session log")
+    parser.add_argument(
+        "--threads", type=int, default=FRAME_THREADS, help=f"threads running sessions (default {FRAME_THREADS})"
+    )
     parser.set_defaults(func=run)
+
+
+# The frame threads let go of the GIL in every Zenoh put and compiled filter step; the other one should
+# get it then, not up to 5 ms (CPython's default switch interval) later.
+SWITCH_INTERVAL_S = 0.0005
 
 
 def run(args: argparse.Namespace) -> int:
@@ -59,9 +67,10 @@ def run(args: argparse.Namespace) -> int:
 
     # Sessions run side by side on a few threads: BLAS threads of their own would only fight over the cores.
     threadpool_limits(1)
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
     config = config_from_args(args)
     zsession = open_session(config)
-    service = Service(zsession, frame_rate_hz=args.frame_rate, log_path=log_path)
+    service = Service(zsession, frame_rate_hz=args.frame_rate, log_path=log_path, frame_threads=args.threads)
     try:
         if args.sensor is not None:
             request = {"sensor_id": args.sensor, "exercise": args.exercise, "session_id": args.session_id}

@@ -31,6 +31,7 @@ from kinescore.filter.cekf import warm_up as warm_up_filter
 from kinescore.sensors.frame import RecordingError
 from kinescore.session import Session
 from kinescore.transport import keys
+from kinescore.transport.config import FRAME_THREADS
 
 log = logging.getLogger("kinescore.serve")
 JSON = zenoh.Encoding.APPLICATION_JSON
@@ -74,9 +75,12 @@ class Service:
         *,
         frame_rate_hz: float | None = None,
         log_path: str | Path | None = None,
+        frame_threads: int = FRAME_THREADS,
     ) -> None:
         if frame_rate_hz is not None and not frame_rate_hz > 0:
             raise ValueError(f"frame rate must be positive (Hz), got {frame_rate_hz}")
+        if frame_threads < 1:
+            raise ValueError(f"frame_threads must be at least 1, got {frame_threads}")
         warm_up_filter()  # before any frame: the first frames of the first sessions must not wait for a compiler
         self.zsession = zsession
         self.frame_interval = 0.0 if frame_rate_hz is None else 1.0 / frame_rate_hz
@@ -84,6 +88,7 @@ class Service:
         self._lock = threading.RLock()  # guards the dicts below
         self._running: dict[str, _Live] = {}
         self._by_sensor: dict[str, list[_Live]] = {}
+        self._thread_of_sensor: dict[str, int] = {}  # which frame thread runs a sensor's sessions
         self._finished: OrderedDict[str, msg.SummaryMessage] = OrderedDict()
         self._log_lock = threading.Lock()
         self._control = ThreadPoolExecutor(max_workers=1, thread_name_prefix="kinescore-control")
@@ -93,9 +98,14 @@ class Service:
         # The frame thread stops at this key (on the subscription, local to this Zenoh session, no sensor's):
         # a subscriber cannot be undeclared while a thread waits in its recv().
         self._stop_key = keys.sensor_key(f"stop-{uuid.uuid4().hex}")
-        self._sensor_subscriber = zsession.declare_subscriber(keys.ALL_SENSORS, zenoh.handlers.FifoChannel(FRAME_QUEUE))
-        self._frame_thread = threading.Thread(target=self._receive_frames, name="kinescore-frames", daemon=True)
-        self._frame_thread.start()
+        self._frame_threads = []
+        for index in range(frame_threads):
+            subscriber = zsession.declare_subscriber(keys.ALL_SENSORS, zenoh.handlers.FifoChannel(FRAME_QUEUE))
+            thread = threading.Thread(
+                target=self._receive_frames, args=(index, subscriber), name=f"kinescore-frames-{index}", daemon=True
+            )
+            thread.start()
+            self._frame_threads.append((subscriber, thread))
         self._queryables = [
             zsession.declare_queryable(keys.ALL_SUMMARIES, self._on_summary_query),
             zsession.declare_queryable(keys.PROFILES, self._on_profiles_query),
@@ -138,6 +148,11 @@ class Service:
                 self._check_free(session_id)  # again: shutdown or the same id may have come meanwhile
                 self._running[session_id] = live
                 self._by_sensor.setdefault(live.sensor_id, []).append(live)
+                if live.sensor_id not in self._thread_of_sensor:  # the frame thread with the fewest sensors
+                    load = [0] * len(self._frame_threads)
+                    for index in self._thread_of_sensor.values():
+                        load[index] += 1
+                    self._thread_of_sensor[live.sensor_id] = load.index(min(load))
         except msg.ControlError:
             self._undeclare(live)  # outside the lock: the frame callback, on Zenoh's thread, takes it
             raise
@@ -196,9 +211,10 @@ class Service:
         # Frames already queued go through (the stop key queues behind them), for at most drain_s.
         self._drain_deadline = time.monotonic() + drain_s
         self.zsession.put(self._stop_key, b"", allowed_destination=zenoh.Locality.SESSION_LOCAL)
-        self._frame_thread.join(drain_s + 1.0)
-        if not self._frame_thread.is_alive():
-            self._sensor_subscriber.undeclare()
+        for subscriber, thread in self._frame_threads:
+            thread.join(max(0.0, self._drain_deadline - time.monotonic()) + 1.0)
+            if not thread.is_alive():
+                subscriber.undeclare()
         summaries = []
         for live in running:
             with live.lock:
@@ -210,9 +226,14 @@ class Service:
 
     # -------------------------------------------------------------------------------- frames in
 
-    def _receive_frames(self) -> None:
-        """The frame thread: every sensor frame, in arrival order, through the sessions on its sensor."""
-        subscriber = self._sensor_subscriber
+    def _receive_frames(self, index: int, subscriber: zenoh.Subscriber) -> None:
+        """Frame thread `index`: every frame of its sensors, in arrival order, through their sessions.
+
+        Every frame thread sees every frame and keeps those of the sensors it was given (a few µs):
+        a session's frames stay on one thread, in order, while another thread's session runs during
+        this one's Zenoh put or compiled filter step, which let go of the GIL.
+        """
+        thread_of_sensor = self._thread_of_sensor
         while True:
             try:
                 sample = subscriber.recv()  # waits in Rust, without the GIL
@@ -221,8 +242,11 @@ class Service:
             key = str(sample.key_expr)
             if key == self._stop_key or time.monotonic() > self._drain_deadline:
                 return
+            sensor_id = keys.chunk(key, 2)
+            if thread_of_sensor.get(sensor_id) != index:
+                continue
             with self._lock:
-                targets = self._by_sensor.get(keys.chunk(key, 2))
+                targets = self._by_sensor.get(sensor_id)
                 if not targets:
                     continue
                 targets = list(targets)
@@ -257,7 +281,7 @@ class Service:
             live.behind = False
         if now - live.last_frame_sent >= self.frame_interval:
             live.last_frame_sent = now
-            live.publishers["frame"].put(msg.encode(msg.wrap(msg.FrameMessage, result)))
+            live.publishers["frame"].put(msg.encode_frame(result))
         for event in result.events:
             if event.type == "rep_completed":
                 rep = msg.rep_message(event, live.session_id, live.session.exercise)
@@ -280,11 +304,11 @@ class Service:
     # ---------------------------------------------------------------------------- results out
 
     def _publish_status(self, live: _Live, force: bool = False) -> None:
-        status = live.session.status()
-        signature = (status.state, status.reps_done, status.reps_target, status.score)
+        signature = live.session.progress
         now = time.monotonic()
         if force or signature != live.last_status or now - live.last_status_sent >= STATUS_HEARTBEAT_S:
             live.last_status, live.last_status_sent = signature, now
+            status = live.session.status()
             live.publishers["status"].put(msg.encode(msg.wrap(msg.StatusMessage, status, sensor_id=live.sensor_id)))
 
     def _summary_message(self, live: _Live) -> msg.SummaryMessage:
@@ -315,6 +339,7 @@ class Service:
                 siblings.remove(live)
             if not siblings:
                 self._by_sensor.pop(live.sensor_id, None)
+                self._thread_of_sensor.pop(live.sensor_id, None)
             self._finished[live.session_id] = summary
             while len(self._finished) > FINISHED_KEPT:
                 self._finished.popitem(last=False)
