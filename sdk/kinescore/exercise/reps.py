@@ -39,6 +39,7 @@ from bisect import bisect_left, bisect_right
 from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
+from statistics import median
 
 import numpy as np
 from scipy.signal import savgol_filter
@@ -167,13 +168,14 @@ class _SideDetector:
         return level
 
     def _median_if_still(self) -> float | None:
-        values = np.fromiter((v for _, v in self.still), dtype=float, count=len(self.still))
-        if float(np.ptp(values)) > self.rest_band:  # the cheap test first: it rules out every moving sample
+        # A few dozen floats every frame: plain Python (statistics.median) beats numpy's per-call overhead.
+        values = [v for _, v in self.still]
+        if max(values) - min(values) > self.rest_band:  # the cheap test first: it rules out every moving sample
             return None
         half = len(values) // 2
-        if abs(float(np.median(values[half:]) - np.median(values[:half]))) > self.rest_band / 3:
+        if abs(median(values[half:]) - median(values[:half])) > self.rest_band / 3:
             return None
-        return float(np.median(values))
+        return float(median(values))
 
     def _opening_level(self, t: float) -> float | None:
         """At the start of a stream: the median of its first samples if they are a (short) rest, else None.

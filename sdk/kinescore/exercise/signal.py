@@ -7,16 +7,20 @@ input (radians when fed the filter's angles).
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from functools import reduce
+from typing import Any
 
 import numpy as np
 
 from kinescore.exercise.profile import SignalSpec
 
-_COMBINE: dict[str, Callable[..., np.ndarray]] = {
-    "mean": lambda stack: np.mean(stack, axis=0),
-    "sum": lambda stack: np.sum(stack, axis=0),
-    "max": lambda stack: np.max(stack, axis=0),
-    "min": lambda stack: np.min(stack, axis=0),
+# Over a list of terms, each a float or an array (arithmetic broadcasts them): the same code for one live
+# sample and for whole series, and no numpy call for a float (a live session evaluates every frame).
+_COMBINE: dict[str, Callable[[list], Any]] = {
+    "mean": lambda terms: sum(terms) / len(terms),
+    "sum": sum,
+    "max": lambda terms: reduce(np.maximum, terms),
+    "min": lambda terms: reduce(np.minimum, terms),
 }
 
 
@@ -35,10 +39,11 @@ def _evaluate(spec: SignalSpec, angles: Mapping[str, float | np.ndarray]) -> flo
     terms = []
     for term in spec.coordinates:
         if isinstance(term, str):
-            name = term.removeprefix("-")
-            value = np.asarray(angles[name], dtype=float)
+            value = angles[term.removeprefix("-")]
+            if not isinstance(value, float):
+                value = np.asarray(value, dtype=float)
             terms.append(-value if term.startswith("-") else value)
         else:
-            terms.append(np.asarray(_evaluate(term, angles), dtype=float))
-    combined = spec.sign * _COMBINE[spec.combine](np.stack(np.broadcast_arrays(*terms)))
-    return float(combined) if np.ndim(combined) == 0 else combined
+            terms.append(_evaluate(term, angles))
+    combined = spec.sign * _COMBINE[spec.combine](terms)
+    return float(combined) if np.ndim(combined) == 0 else np.asarray(combined, dtype=float)

@@ -371,7 +371,7 @@ class ConstrainedEKF:
             states = np.asarray(states)
             usable &= states != _NOT_TRACKED
             inferred = (states == _INFERRED) & usable
-        n_used = int(usable.sum())
+        n_used = int(np.count_nonzero(usable))
         self._n_inferred = int(np.count_nonzero(inferred))
         if self._has_bias or n_used < N_JOINT_CENTRES:
             centres = np.where(usable[:, None], centres - self._bias, np.nan)
@@ -545,4 +545,4 @@ class ConstrainedEKF:
             if not np.isfinite(p_new).all():
                 raise LinAlgError("non-finite covariance")
             self.P = nearest_positive_definite(p_new)
-        return nis_sum / (3 * int(usable.sum())), active
+        return nis_sum / (3 * int(np.count_nonzero(usable))), active

@@ -8,7 +8,9 @@ structured F P Fᵀ, the forward substitution with the Cholesky factor and the l
 (docs/filter.md, "Implementation"). The numpy formulation they replace is the reference in the tests.
 
 Compiled once per machine and cached next to this file (numba's cache=True); the first CEKF of a
-fresh installation pays a few seconds of compilation.
+fresh installation pays a few seconds of compilation. The kernels keep the GIL (no nogil): they last
+5–50 µs, and a thread that lets go of the GIL for that long waits up to the switch interval to get it
+back when another thread runs Python — in the live service that cost more than the overlap gained.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ UPDATE_NOT_POSITIVE_DEFINITE = 1
 UPDATE_NOT_FINITE = 2
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True)
 def predict(x: np.ndarray, p: np.ndarray, sigma2: np.ndarray, dt: float) -> None:
     """In place: X ← F X, P ← F P Fᵀ + Q (eq. 2, 3, 6) for X = [θ, θ̇, θ̈, L], n = sigma2.size.
 
@@ -58,7 +60,7 @@ def predict(x: np.ndarray, p: np.ndarray, sigma2: np.ndarray, dt: float) -> None
             p[j, i] = mean
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True)
 def clamp(
     x: np.ndarray,
     lower: np.ndarray,
@@ -96,7 +98,7 @@ def clamp(
     return k
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True)
 def update(
     x: np.ndarray,
     p: np.ndarray,
@@ -189,7 +191,7 @@ def update(
     return UPDATE_OK, x_new, nis_sum, worst_joint, worst_offset
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True)
 def add_restricted_gain_term(p: np.ndarray, moved: np.ndarray, delta: np.ndarray, k: int, nis_sum: float) -> None:
     """Joseph form of the restricted gain: P += δδᵀ / (vᵀS⁻¹v) on the k moved components, δ = X̃ − X̂."""
     for a in range(k):

@@ -37,7 +37,7 @@ from kinescore.model.coordinates import (
 from kinescore.sensors.mapping import MODEL_JOINT_CENTRES
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True)
 def _centres_and_jacobian(
     joint_jacobian: np.ndarray,
     q: np.ndarray,

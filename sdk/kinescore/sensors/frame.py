@@ -53,6 +53,16 @@ class Frame:
         object.__setattr__(self, "positions", positions)
         object.__setattr__(self, "tracking", tracking)
 
+    @classmethod
+    def checked(cls, t: float, positions: np.ndarray, tracking: np.ndarray) -> Frame:
+        """A frame from arrays the caller has already checked (float64 (25, 3), int8 (25,), finite t, NaN
+        rows NOT_TRACKED): what the constructor would make, without checking again (a live decode path)."""
+        frame = object.__new__(cls)
+        object.__setattr__(frame, "t", t)
+        object.__setattr__(frame, "positions", positions)
+        object.__setattr__(frame, "tracking", tracking)
+        return frame
+
 
 @dataclass
 class Recording:

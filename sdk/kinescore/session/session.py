@@ -95,6 +95,7 @@ class Session:
         self._last_measured: float | None = None
         self._tracking_lost = False
         self._reps: list[RepCompleted] = []
+        self._reps_target = self.profile.exercise.reps
         self._counted = 0  # counted (not partial) repetitions and the sum of their scores, for status()
         self._score_sum = 0.0
         self._set_done = False
@@ -175,9 +176,9 @@ class Session:
         derived = derived_angles(angles)
         events.extend(self._detect(self.detector.update(t, {**angles, **derived}, valid=not out.predicted_only)))
         degrees = np.where(self._rotation, np.degrees(coords), coords)
-        angles_deg = dict(zip(self._coordinates, np.round(degrees, 4).tolist(), strict=True))
+        angles_deg = dict(zip(self._coordinates, degrees.round(4).tolist(), strict=True))
         angles_deg.update({name: round(math.degrees(v), 4) for name, v in derived.items()})
-        lengths = np.round(out.params[n_coords:], 5).tolist()
+        lengths = out.params[n_coords:].round(5).tolist()
         return FrameResult.model_construct(
             session_id=self.session_id,
             t=t,
@@ -235,7 +236,7 @@ class Session:
         """(state, reps done, reps target, mean score): what `status()` says but the time; a live service
         compares it after every frame and publishes a status when it changes."""
         state = "finished" if self.done else ("running" if self._frames_used else "waiting")
-        return state, self._counted, self.reps_target, self._score_sum / self._counted if self._counted else None
+        return state, self._counted, self._reps_target, self._score_sum / self._counted if self._counted else None
 
     def status(self) -> SessionStatus:
         """Where the session stands."""

@@ -43,7 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
-# The frame threads let go of the GIL in every Zenoh put and compiled filter step; the other one should
+# The frame threads let go of the GIL in every Zenoh put; the other one should
 # get it then, not up to 5 ms (CPython's default switch interval) later.
 SWITCH_INTERVAL_S = 0.0005
 

@@ -1,11 +1,12 @@
 """The kinescore service on a Zenoh session: sensor frames in, live scores out, many sessions at once.
 
-Sensor frames wait in a Zenoh FIFO channel (in Rust: a frame arriving needs no Python and no GIL) and
-one thread takes them out in arrival order and runs every session using that sensor, so that each
-Session sees its frames in order (a lock per session also guards the summary queryable and control).
-One thread, not a pool: a session's work is Python that holds the GIL, and two threads taking turns
-with it ran 36 % more CPU per frame than one, and Zenoh callbacks handing frames to a pool cost a GIL
-hand-over per frame on top (docs/protocol.md, "Load"). Sessions do not depend on any client: they live until
+Sensor frames wait in Zenoh FIFO channels (in Rust: a frame arriving needs no Python and no GIL). Each of
+two frame threads takes every frame out in arrival order and runs the sessions of the sensors it was
+given, so that each Session sees its frames in order and on one thread (a lock per session also guards
+the summary queryable and control). Two threads rather than one because a Zenoh put lets go of the GIL
+for ~100 µs of system calls, during which the other thread's sessions run; not a pool fed by Zenoh
+callbacks, whose GIL hand-over per frame cost more than the work it spread (docs/protocol.md, "Load").
+Sessions do not depend on any client: they live until
 their set is complete, a stop request, or the service's shutdown, and each finished session is
 published, kept for late summary queries and appended to a JSONL log.
 """
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import logging
 import os
+import queue
 import threading
 import time
 import uuid
@@ -21,6 +23,7 @@ from collections import OrderedDict
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +38,7 @@ from kinescore.transport.config import FRAME_THREADS
 
 log = logging.getLogger("kinescore.serve")
 JSON = zenoh.Encoding.APPLICATION_JSON
+BLOCK = zenoh.CongestionControl.BLOCK
 STATUS_HEARTBEAT_S = 1.0
 FRAME_QUEUE = 8192  # sensor frames Zenoh holds for the frame thread; when full, Zenoh pushes back (no loss)
 FINISHED_KEPT = 1000  # finished sessions whose summary stays queryable
@@ -98,6 +102,9 @@ class Service:
         # The frame thread stops at this key (on the subscription, local to this Zenoh session, no sensor's):
         # a subscriber cannot be undeclared while a thread waits in its recv().
         self._stop_key = keys.sensor_key(f"stop-{uuid.uuid4().hex}")
+        self._outbox: queue.SimpleQueue[tuple[Callable[[Any], None], Any] | None] = queue.SimpleQueue()
+        self._publisher = threading.Thread(target=self._publish_results, name="kinescore-publisher", daemon=True)
+        self._publisher.start()
         self._frame_threads = []
         for index in range(frame_threads):
             subscriber = zsession.declare_subscriber(keys.ALL_SENSORS, zenoh.handlers.FifoChannel(FRAME_QUEUE))
@@ -222,6 +229,8 @@ class Service:
         for queryable in self._queryables:
             queryable.undeclare()
         self._control.shutdown(wait=False, cancel_futures=True)
+        self._outbox.put(None)  # after every summary: the publisher thread ends once they are out
+        self._publisher.join(1.0)
         return summaries
 
     # -------------------------------------------------------------------------------- frames in
@@ -231,7 +240,7 @@ class Service:
 
         Every frame thread sees every frame and keeps those of the sensors it was given (a few µs):
         a session's frames stay on one thread, in order, while another thread's session runs during
-        this one's Zenoh put or compiled filter step, which let go of the GIL.
+        this one's Zenoh put, which lets go of the GIL.
         """
         thread_of_sensor = self._thread_of_sensor
         while True:
@@ -281,21 +290,21 @@ class Service:
             live.behind = False
         if now - live.last_frame_sent >= self.frame_interval:
             live.last_frame_sent = now
-            live.publishers["frame"].put(msg.encode_frame(result))
+            self._send(live.publishers["frame"].put, msg.encode_frame(result))
         for event in result.events:
             if event.type == "rep_completed":
                 rep = msg.rep_message(event, live.session_id, live.session.exercise)
-                live.publishers["rep"].put(msg.encode(rep))
+                self._send(live.publishers["rep"].put, msg.encode(rep))
             else:
                 event_message = msg.EventMessage(session_id=live.session_id, event=event)
-                live.publishers["event"].put(msg.encode(event_message))
+                self._send(live.publishers["event"].put, msg.encode(event_message))
         self._publish_status(live)
         if live.session.done:
             self._finalise(live, reason="set_completed")
 
     def _reject(self, live: _Live, t: float | None, reason: str) -> None:
         event = msg.FrameRejected(t=t, sensor_id=live.sensor_id, reason=reason)
-        live.publishers["event"].put(msg.encode(msg.EventMessage(session_id=live.session_id, event=event)))
+        self._send(live.publishers["event"].put, msg.encode(msg.EventMessage(session_id=live.session_id, event=event)))
         now = time.monotonic()
         if now - self._rejected_logged.get(live.sensor_id, -float("inf")) >= 1.0:  # at most one line a second
             self._rejected_logged[live.sensor_id] = now
@@ -303,13 +312,34 @@ class Service:
 
     # ---------------------------------------------------------------------------- results out
 
+    def _send(self, send: Callable[[Any], None], payload: Any) -> None:
+        """Publish through the publisher thread: a Zenoh put spends ~100 µs in system calls (waking Zenoh's
+        own threads), which the frame threads would otherwise wait out; results keep their order."""
+        self._outbox.put((send, payload))
+
+    def _flush(self, timeout_s: float = 2.0) -> None:
+        """Wait until everything sent so far has been published."""
+        done = threading.Event()
+        self._outbox.put((lambda _: done.set(), None))
+        done.wait(timeout_s)
+
+    def _publish_results(self) -> None:
+        while (item := self._outbox.get()) is not None:
+            send, payload = item
+            try:
+                send(payload)
+            except Exception:  # a closed link or an undeclared publisher must not stop the others' results
+                log.exception("publishing a result failed")
+
     def _publish_status(self, live: _Live, force: bool = False) -> None:
         signature = live.session.progress
         now = time.monotonic()
         if force or signature != live.last_status or now - live.last_status_sent >= STATUS_HEARTBEAT_S:
             live.last_status, live.last_status_sent = signature, now
             status = live.session.status()
-            live.publishers["status"].put(msg.encode(msg.wrap(msg.StatusMessage, status, sensor_id=live.sensor_id)))
+            self._send(
+                live.publishers["status"].put, msg.encode(msg.wrap(msg.StatusMessage, status, sensor_id=live.sensor_id))
+            )
 
     def _summary_message(self, live: _Live) -> msg.SummaryMessage:
         state = "finished" if live.finished else live.session.status().state
@@ -325,12 +355,8 @@ class Service:
         summary = self._summary_message(live)
         self._publish_status(live, force=True)
         payload = msg.encode(summary)
-        self.zsession.put(
-            keys.session_key(keys.SESSION_SUMMARY, live.session_id),
-            payload,
-            encoding=JSON,
-            congestion_control=zenoh.CongestionControl.BLOCK,
-        )
+        summary_key = keys.session_key(keys.SESSION_SUMMARY, live.session_id)
+        self._send(partial(self.zsession.put, summary_key, encoding=JSON, congestion_control=BLOCK), payload)
         self._append_log(payload)
         with self._lock:
             self._running.pop(live.session_id, None)
@@ -343,7 +369,9 @@ class Service:
             self._finished[live.session_id] = summary
             while len(self._finished) > FINISHED_KEPT:
                 self._finished.popitem(last=False)
-        self._undeclare(live)
+        # After everything the session published has gone out, so that a stop reply never overtakes it.
+        self._send(self._undeclare, live)
+        self._flush()
         log.info("session %s finished (%s): %d reps counted", live.session_id, reason, summary.counted)
         return summary
 

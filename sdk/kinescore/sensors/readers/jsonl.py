@@ -85,6 +85,9 @@ def _coordinate(value: Any, source: str, line: int | None, where: str) -> float:
 
 _FRAME_KEY_SET = frozenset(FRAME_KEYS)
 _TRACKING_CODES = {name: int(state) for name, state in TRACKING_BY_NAME.items()}
+_TRACKED = int(TrackingState.TRACKED)
+_NOTHING_TRACKED = np.full(N_KINECT_JOINTS, int(TrackingState.NOT_TRACKED), dtype=np.int8)
+_NOWHERE = np.full((N_KINECT_JOINTS, 3), np.nan)
 
 
 def _well_formed_frame(obj: Any, unit_scale: float) -> Frame | None:
@@ -107,15 +110,15 @@ def _well_formed_frame(obj: Any, unit_scale: float) -> Frame | None:
                 return None
     except (TypeError, ValueError):  # not three values
         return None
-    tracking = np.full(N_KINECT_JOINTS, TrackingState.NOT_TRACKED, dtype=np.int8)
-    tracking[index] = TrackingState.TRACKED
+    tracking = _NOTHING_TRACKED.copy()
+    tracking[index] = _TRACKED
     for name, state in tracking_obj.items():
         code = _TRACKING_CODES.get(state) if type(state) is str else None
         if code is None or name not in KINECT_INDEX:
             return None
         if name in joints:
             tracking[KINECT_INDEX[name]] = code
-    positions = np.full((N_KINECT_JOINTS, 3), np.nan)
+    positions = _NOWHERE.copy()
     if index:
         values = np.array(list(joints.values()), dtype=np.float64)
         if not (math.isfinite(t) and np.isfinite(values).all()):
@@ -123,7 +126,7 @@ def _well_formed_frame(obj: Any, unit_scale: float) -> Frame | None:
         positions[index] = values * unit_scale if unit_scale != 1.0 else values
     elif not math.isfinite(t):
         return None
-    return Frame(t, positions, tracking)
+    return Frame.checked(t, positions, tracking)  # every joint given is finite: no NaN row is tracked
 
 
 def frame_from_json(obj: Any, source: str = "<message>", line: int | None = None, *, unit_scale: float = 1.0) -> Frame:
