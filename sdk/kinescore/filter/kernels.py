@@ -182,7 +182,7 @@ def update(
     a = np.dot(jac, p_obs)  # (m, size)
     nis_sum = np.dot(rhs_v, rhs_v)
     x_new = x + np.dot(rhs_v, a)
-    out_p[:, :] = np.dot(a.T, a)
+    np.dot(a.T, a, out_p)  # into the buffer: no 70 kB temporary per frame
     for i in range(size):
         for j in range(size):
             out_p[i, j] = p[i, j] - out_p[i, j]
