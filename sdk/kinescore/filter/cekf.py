@@ -157,8 +157,6 @@ class ConstrainedEKF:
         self._ball_joints = np.array(
             [[model.index(n) for n in triple] for triple in BALL_JOINTS if set(triple) <= names], dtype=np.intp
         ).reshape(-1, 3)
-        everything = np.ones(N_JOINT_CENTRES, dtype=bool)
-        self._r_full = self.measurement_covariance(everything, ~everything)
         self.bounds = self._coordinate_bounds()
         self._euclidean = self.tuning.projection == "euclidean"
         self.x = np.zeros(self.n_state)
@@ -168,7 +166,6 @@ class ConstrainedEKF:
         self._moved = np.empty(self.n_state, dtype=np.int64)
         self._delta = np.empty(self.n_state)
         self._below = np.empty(self.n_state, dtype=np.bool_)
-        self._inferred_variance = np.empty(3 * N_JOINT_CENTRES)
         self.t: float | None = None
         self.history: list[StepRecord] = []
         self._last_measured_t: float | None = None
@@ -223,10 +220,15 @@ class ConstrainedEKF:
 
     def measurement_noise(self, usable: np.ndarray, inferred: np.ndarray) -> np.ndarray:
         """Diagonal of R for the usable centres (rows in model order), inferred ones inflated."""
-        if usable.all() and not inferred.any():
+        variances = self._all_variances(inferred)
+        return variances if usable.all() else variances.reshape(N_JOINT_CENTRES, 3)[usable].ravel()
+
+    def _all_variances(self, inferred: np.ndarray) -> np.ndarray:
+        """(45,) R's diagonal over every centre, inferred ones inflated (the update picks the usable rows)."""
+        if not inferred.any():
             return self._variance
         factor = np.where(inferred, self.tuning.inferred_factor, 1.0)
-        return (self._variance.reshape(N_JOINT_CENTRES, 3) * factor[:, None])[usable].ravel()
+        return (self._variance.reshape(N_JOINT_CENTRES, 3) * factor[:, None]).ravel()
 
     def measurement_jacobian(self, state: np.ndarray, usable: np.ndarray | None = None) -> np.ndarray:
         """H = ∂h/∂X (3m × n_state): the kinematic Jacobian in the θ and L columns, zero elsewhere."""
@@ -496,14 +498,6 @@ class ConstrainedEKF:
         """
         cols, p = self.param_columns, self.P
         kin = self.model.kinematics(self.x[cols])
-        variances = self._variance
-        if inferred.any():
-            variances = self._inferred_variance
-            np.multiply(
-                self._variance.reshape(-1, 3),
-                np.where(inferred, self.tuning.inferred_factor, 1.0)[:, None],
-                out=variances.reshape(-1, 3),
-            )
         status, x_new, nis_sum, self._worst_joint, self._worst_offset = kernels.update(
             self.x,
             p,
@@ -512,7 +506,7 @@ class ConstrainedEKF:
             kin.positions,
             centres,
             usable,
-            variances,
+            self._all_variances(inferred),
             self._pelvis_pairs,
             self.tuning.pelvis_error_correlation,
             self._work,

@@ -108,7 +108,7 @@ class Session:
 
     @property
     def reps_target(self) -> int:
-        return self.profile.exercise.reps
+        return self._reps_target
 
     @property
     def done(self) -> bool:

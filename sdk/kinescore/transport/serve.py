@@ -43,8 +43,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
-# The frame threads let go of the GIL in every Zenoh put; the other one should
-# get it then, not up to 5 ms (CPython's default switch interval) later.
+# The service's threads hand the GIL to each other many times per frame (the publisher thread for each
+# put, a frame thread when its frame is done); the one waiting should get it soon, not up to 5 ms
+# (CPython's default switch interval) later.
 SWITCH_INTERVAL_S = 0.0005
 
 

@@ -3,9 +3,10 @@
 Sensor frames wait in Zenoh FIFO channels (in Rust: a frame arriving needs no Python and no GIL). Each of
 two frame threads takes every frame out in arrival order and runs the sessions of the sensors it was
 given, so that each Session sees its frames in order and on one thread (a lock per session also guards
-the summary queryable and control). Two threads rather than one because a Zenoh put lets go of the GIL
-for ~100 µs of system calls, during which the other thread's sessions run; not a pool fed by Zenoh
-callbacks, whose GIL hand-over per frame cost more than the work it spread (docs/protocol.md, "Load").
+the summary queryable and control). Results go out through one publisher thread, because a Zenoh put
+spends ~100–150 µs in system calls (with the GIL let go) that the frame threads would otherwise wait
+out. Not a pool fed by Zenoh callbacks: their GIL hand-over per frame cost more than the work it spread
+(docs/protocol.md, "Latency and load", has what each layout sustained).
 Sessions do not depend on any client: they live until
 their set is complete, a stop request, or the service's shutdown, and each finished session is
 published, kept for late summary queries and appended to a JSONL log.
@@ -40,7 +41,7 @@ log = logging.getLogger("kinescore.serve")
 JSON = zenoh.Encoding.APPLICATION_JSON
 BLOCK = zenoh.CongestionControl.BLOCK
 STATUS_HEARTBEAT_S = 1.0
-FRAME_QUEUE = 8192  # sensor frames Zenoh holds for the frame thread; when full, Zenoh pushes back (no loss)
+FRAME_QUEUE = 8192  # sensor frames Zenoh holds for each frame thread; when full, Zenoh pushes back (no loss)
 FINISHED_KEPT = 1000  # finished sessions whose summary stays queryable
 BEHIND_WARNING_S = 3.0  # a session this far behind its sensor's clock gets a warning in the log
 
@@ -99,7 +100,7 @@ class Service:
         self._closed = False
         self._drain_deadline = float("inf")
         self._rejected_logged: dict[str, float] = {}
-        # The frame thread stops at this key (on the subscription, local to this Zenoh session, no sensor's):
+        # The frame threads stop at this key (on the subscription, local to this Zenoh session, no sensor's):
         # a subscriber cannot be undeclared while a thread waits in its recv().
         self._stop_key = keys.sensor_key(f"stop-{uuid.uuid4().hex}")
         self._outbox: queue.SimpleQueue[tuple[Callable[[Any], None], Any] | None] = queue.SimpleQueue()
@@ -239,8 +240,8 @@ class Service:
         """Frame thread `index`: every frame of its sensors, in arrival order, through their sessions.
 
         Every frame thread sees every frame and keeps those of the sensors it was given (a few µs):
-        a session's frames stay on one thread, in order, while another thread's session runs during
-        this one's Zenoh put, which lets go of the GIL.
+        a session's frames stay on one thread, in order, and while this thread waits for frames or for
+        the GIL-free parts of its work, the other runs its sessions.
         """
         thread_of_sensor = self._thread_of_sensor
         while True:
