@@ -96,6 +96,15 @@ def test_override_file_can_chain_on_another(tmp_path):
     assert profile.exercise.signal_target_deg("left") == 120.0
 
 
+def test_a_file_edited_between_loads_is_read_again_and_loads_do_not_share_data(tmp_path):
+    path = tmp_path / "mine.yaml"
+    path.write_text("base: deep_squat\nreps: 6\n")
+    first = load_profile(path, ["reps=9"])
+    assert (first.exercise.reps, load_profile(path).exercise.reps) == (9, 6)  # an override changes one load only
+    path.write_text("base: deep_squat\nreps: 12\n")
+    assert load_profile(path).exercise.reps == 12
+
+
 @pytest.mark.parametrize(
     ("overrides", "source", "field", "reason"),
     [

@@ -243,3 +243,17 @@ def test_completed_set_finishes_the_session(
     assert service.sessions() == []
     (logged,) = (tmp_path / "sessions.jsonl").read_text().splitlines()
     assert json.loads(logged)["session_id"] == reply.session_id
+
+
+def test_an_idle_service_sleeps_after_its_poll(client: zenoh.Session, service: Service, squat_frames: list) -> None:
+    # The frame thread polls its channel for POLL_S after a frame, then blocks: with no frames coming,
+    # the whole process (Zenoh's threads included) must use next to no CPU.
+    frames_out = Inbox(client, keys.ALL_FRAMES)
+    start_session(client, sensor_id="kinect-idle", exercise="deep_squat")
+    publish_frames(sensor_publisher(client, "kinect-idle"), squat_frames[:10], rate_hz=300)
+    assert wait_until(lambda: len(frames_out.items) == 10)
+    time.sleep(0.1)
+    cpu_before, wall_before = time.process_time(), time.monotonic()
+    time.sleep(1.0)
+    cpu_share = (time.process_time() - cpu_before) / (time.monotonic() - wall_before)
+    assert cpu_share < 0.2, f"an idle service used {cpu_share:.0%} of a CPU"

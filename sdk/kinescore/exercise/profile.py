@@ -11,6 +11,7 @@ to radians itself.
 
 from __future__ import annotations
 
+import copy
 import datetime as _dt
 import difflib
 import json
@@ -458,8 +459,29 @@ def _line_map(text: str) -> dict[tuple, int]:
     return lines
 
 
+# Parsed files by (path, mtime, size): a live service creates a session per control request, and parsing
+# the exercise's YAML twice (values, then lines) was ~10 ms of it, holding the GIL the frames need.
+_PARSED: dict[tuple[str, int, int], tuple[dict, _Source]] = {}
+_PARSED_KEPT = 64
+
+
 def _read_mapping(path: Path) -> tuple[dict, _Source]:
-    """A YAML or JSON file's top-level mapping, or a ProfileError naming the file and line."""
+    """A YAML or JSON file's top-level mapping (a fresh copy: drafts are edited in place), or a
+    ProfileError naming the file and line."""
+    try:
+        stat = path.stat()
+    except OSError as exc:
+        raise ProfileError(str(path), "", f"cannot read: {exc.strerror or exc}") from None
+    key = (str(path.resolve()), stat.st_mtime_ns, stat.st_size)
+    if key not in _PARSED:
+        if len(_PARSED) >= _PARSED_KEPT:
+            _PARSED.clear()
+        _PARSED[key] = _parse_mapping(path)
+    data, source = _PARSED[key]
+    return copy.deepcopy(data), source
+
+
+def _parse_mapping(path: Path) -> tuple[dict, _Source]:
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:

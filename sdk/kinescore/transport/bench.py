@@ -25,6 +25,7 @@ import time
 from typing import Any
 
 import numpy as np
+import orjson
 import zenoh
 
 from kinescore.messages import encode_sensor_frame
@@ -73,7 +74,7 @@ class LatencyProbe:
 
     def _on_frame(self, sample: zenoh.Sample) -> None:
         now = time.perf_counter()
-        result = json.loads(sample.payload.to_bytes())
+        result = orjson.loads(sample.payload.to_bytes())  # the bench shares the cores: its own work kept small
         with self._lock:
             self.received[(result["session_id"], result["t"])] = now
 

@@ -16,7 +16,7 @@ from typing import Literal
 import zenoh
 
 # Threads of a service running sessions (each sensor's sessions on one of them): docs/protocol.md, "Load".
-FRAME_THREADS = 2
+FRAME_THREADS = 1
 
 Mode = Literal["peer", "client", "router"]
 MODES: tuple[str, ...] = ("peer", "client", "router")

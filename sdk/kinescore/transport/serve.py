@@ -43,9 +43,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
-# The service's threads hand the GIL to each other many times per frame (the publisher thread for each
-# put, a frame thread when its frame is done); the one waiting should get it soon, not up to 5 ms
-# (CPython's default switch interval) later.
+# A thread waiting for the GIL (a control query, the summary queryable on Zenoh's threads, the frame
+# thread after a put) should get it soon, not up to 5 ms (CPython's default switch interval) later.
 SWITCH_INTERVAL_S = 0.0005
 
 
@@ -66,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
 
-    # Sessions run side by side on a few threads: BLAS threads of their own would only fight over the cores.
+    # Sessions run one after the other on the frame thread: BLAS threads of their own would only fight over the cores.
     threadpool_limits(1)
     sys.setswitchinterval(SWITCH_INTERVAL_S)
     config = config_from_args(args)

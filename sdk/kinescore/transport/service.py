@@ -1,12 +1,13 @@
 """The kinescore service on a Zenoh session: sensor frames in, live scores out, many sessions at once.
 
-Sensor frames wait in Zenoh FIFO channels (in Rust: a frame arriving needs no Python and no GIL). Each of
-two frame threads takes every frame out in arrival order and runs the sessions of the sensors it was
-given, so that each Session sees its frames in order and on one thread (a lock per session also guards
-the summary queryable and control). Results go out through one publisher thread, because a Zenoh put
-spends ~100–150 µs in system calls (with the GIL let go) that the frame threads would otherwise wait
-out. Not a pool fed by Zenoh callbacks: their GIL hand-over per frame cost more than the work it spread
-(docs/protocol.md, "Latency and load", has what each layout sustained).
+Sensor frames wait in a Zenoh FIFO channel (in Rust: a frame arriving needs no Python and no GIL). One
+frame thread takes them out in arrival order, runs each through its sensor's sessions and puts the
+results itself, so that each Session sees its frames in order and on one thread (a lock per session
+also guards the summary queryable and control). After a frame it polls the channel for a short while
+before it sleeps: at load the next frame is already there or comes within that time, and the thread
+never pays the wake-up of a sleeping CPU, which on a virtual machine costs more than the frame's work.
+Not a pool, nor more threads, nor a publisher thread: the GIL hand-overs between them cost more than
+what they spread (docs/protocol.md, "Latency and load", has what each layout sustained).
 Sessions do not depend on any client: they live until
 their set is complete, a stop request, or the service's shutdown, and each finished session is
 published, kept for late summary queries and appended to a JSONL log.
@@ -16,7 +17,6 @@ from __future__ import annotations
 
 import logging
 import os
-import queue
 import threading
 import time
 import uuid
@@ -24,7 +24,6 @@ from collections import OrderedDict
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +43,9 @@ STATUS_HEARTBEAT_S = 1.0
 FRAME_QUEUE = 8192  # sensor frames Zenoh holds for each frame thread; when full, Zenoh pushes back (no loss)
 FINISHED_KEPT = 1000  # finished sessions whose summary stays queryable
 BEHIND_WARNING_S = 3.0  # a session this far behind its sensor's clock gets a warning in the log
+# A frame thread polls its channel this long after a frame before it blocks (at most this much CPU per
+# frame; at 50 sessions × 30 Hz a frame comes every 0.7 ms, so a loaded service never sleeps).
+POLL_S = 0.002
 
 
 @dataclass(eq=False)
@@ -103,9 +105,6 @@ class Service:
         # The frame threads stop at this key (on the subscription, local to this Zenoh session, no sensor's):
         # a subscriber cannot be undeclared while a thread waits in its recv().
         self._stop_key = keys.sensor_key(f"stop-{uuid.uuid4().hex}")
-        self._outbox: queue.SimpleQueue[tuple[Callable[[Any], None], Any] | None] = queue.SimpleQueue()
-        self._publisher = threading.Thread(target=self._publish_results, name="kinescore-publisher", daemon=True)
-        self._publisher.start()
         self._frame_threads = []
         for index in range(frame_threads):
             subscriber = zsession.declare_subscriber(keys.ALL_SENSORS, zenoh.handlers.FifoChannel(FRAME_QUEUE))
@@ -230,8 +229,6 @@ class Service:
         for queryable in self._queryables:
             queryable.undeclare()
         self._control.shutdown(wait=False, cancel_futures=True)
-        self._outbox.put(None)  # after every summary: the publisher thread ends once they are out
-        self._publisher.join(1.0)
         return summaries
 
     # -------------------------------------------------------------------------------- frames in
@@ -239,14 +236,21 @@ class Service:
     def _receive_frames(self, index: int, subscriber: zenoh.Subscriber) -> None:
         """Frame thread `index`: every frame of its sensors, in arrival order, through their sessions.
 
-        Every frame thread sees every frame and keeps those of the sensors it was given (a few µs):
-        a session's frames stay on one thread, in order, and while this thread waits for frames or for
-        the GIL-free parts of its work, the other runs its sessions.
+        With more than one frame thread (`frame_threads`), every thread sees every frame and keeps those
+        of the sensors it was given, so that a session's frames stay on one thread, in order.
         """
         thread_of_sensor = self._thread_of_sensor
+        try_recv, poll_s = subscriber.try_recv, POLL_S
         while True:
             try:
-                sample = subscriber.recv()  # waits in Rust, without the GIL
+                sample = try_recv()
+                if sample is None:
+                    until = time.perf_counter() + poll_s
+                    while sample is None and time.perf_counter() < until:
+                        time.sleep(0)  # lets go of the GIL: control and queries are not held up by the poll
+                        sample = try_recv()
+                if sample is None:
+                    sample = subscriber.recv()  # waits in Rust, without the GIL
             except Exception:  # the channel closed with the Zenoh session
                 return
             key = str(sample.key_expr)
@@ -313,24 +317,13 @@ class Service:
 
     # ---------------------------------------------------------------------------- results out
 
-    def _send(self, send: Callable[[Any], None], payload: Any) -> None:
-        """Publish through the publisher thread: a Zenoh put spends ~100 µs in system calls (waking Zenoh's
-        own threads), which the frame threads would otherwise wait out; results keep their order."""
-        self._outbox.put((send, payload))
-
-    def _flush(self, timeout_s: float = 2.0) -> None:
-        """Wait until everything sent so far has been published."""
-        done = threading.Event()
-        self._outbox.put((lambda _: done.set(), None))
-        done.wait(timeout_s)
-
-    def _publish_results(self) -> None:
-        while (item := self._outbox.get()) is not None:
-            send, payload = item
-            try:
-                send(payload)
-            except Exception:  # a closed link or an undeclared publisher must not stop the others' results
-                log.exception("publishing a result failed")
+    @staticmethod
+    def _send(send: Callable[[Any], None], payload: Any) -> None:
+        """Publish on the calling thread (a put costs ~20 µs of it; with the GIL let go in its system calls)."""
+        try:
+            send(payload)
+        except Exception:  # a closed link or an undeclared publisher must not stop the others' results
+            log.exception("publishing a result failed")
 
     def _publish_status(self, live: _Live, force: bool = False) -> None:
         signature = live.session.progress
@@ -357,7 +350,7 @@ class Service:
         self._publish_status(live, force=True)
         payload = msg.encode(summary)
         summary_key = keys.session_key(keys.SESSION_SUMMARY, live.session_id)
-        self._send(partial(self.zsession.put, summary_key, encoding=JSON, congestion_control=BLOCK), payload)
+        self._send(lambda p: self.zsession.put(summary_key, p, encoding=JSON, congestion_control=BLOCK), payload)
         self._append_log(payload)
         with self._lock:
             self._running.pop(live.session_id, None)
@@ -370,9 +363,8 @@ class Service:
             self._finished[live.session_id] = summary
             while len(self._finished) > FINISHED_KEPT:
                 self._finished.popitem(last=False)
-        # After everything the session published has gone out, so that a stop reply never overtakes it.
-        self._send(self._undeclare, live)
-        self._flush()
+        # After everything the session published (puts are synchronous): a stop reply never overtakes it.
+        self._undeclare(live)
         log.info("session %s finished (%s): %d reps counted", live.session_id, reason, summary.counted)
         return summary
 
