@@ -154,6 +154,15 @@ def test_missing_rows_pure_prediction_and_inferred_joints(model: BodyModel, sess
     usable = states != TrackingState.NOT_TRACKED
     r = cekf.measurement_noise(usable, states == TrackingState.INFERRED).reshape(-1, 3)
     np.testing.assert_allclose(r[3], 4.0 * r[0])  # row 3 of the used rows is centre 4, inferred
+    assert out.n_inferred == 1
+
+    z = centres[13].copy()
+    z[6, 1] = np.nan  # one coordinate missing: the whole centre is unusable, tracked or not
+    out = cekf.step(times[13], z, np.full(15, TrackingState.INFERRED))
+    assert (out.n_used, out.n_inferred) == (14, 14)
+    with pytest.raises(ValueError, match="15 tracking states"):
+        cekf.step(times[14], centres[14], np.full(14, TrackingState.TRACKED))
+    assert cekf.t == times[13]  # the bad frame left the state alone
 
 
 def test_dropout_reinitialises_keeping_lengths_and_their_bounds(model: BodyModel, session) -> None:

@@ -176,6 +176,7 @@ class ConstrainedEKF:
         self._offset_frames = 0
         self._updates = 0
         self._n_inferred = 0
+        self._all_tracked = np.full(N_JOINT_CENTRES, int(TrackingState.TRACKED), dtype=np.int8)
 
     # --- set-up ------------------------------------------------------------------------------
 
@@ -366,15 +367,12 @@ class ConstrainedEKF:
             raise FrameOrderError(
                 f"frame at t={t:.6f} s is not after the previous frame (t={self.t:.6f} s): rejected, filter state unchanged"
             )
-        usable = np.isfinite(centres).all(axis=1)
-        if states is None:
-            inferred = np.zeros(N_JOINT_CENTRES, dtype=bool)
-        else:
-            states = np.asarray(states)
-            usable &= states != _NOT_TRACKED
-            inferred = (states == _INFERRED) & usable
-        n_used = int(np.count_nonzero(usable))
-        self._n_inferred = int(np.count_nonzero(inferred))
+        # Fresh masks every frame: the smoother's history and callers may hold on to the last ones.
+        usable, inferred = np.empty(N_JOINT_CENTRES, dtype=np.bool_), np.empty(N_JOINT_CENTRES, dtype=np.bool_)
+        states = self._all_tracked if states is None else np.asarray(states, dtype=np.int8)
+        if states.shape != (N_JOINT_CENTRES,):
+            raise ValueError(f"expected {N_JOINT_CENTRES} tracking states, got shape {states.shape}")
+        n_used, self._n_inferred = kernels.measurement_masks(centres, states, _NOT_TRACKED, _INFERRED, usable, inferred)
         if self._has_bias or n_used < N_JOINT_CENTRES:
             centres = np.where(usable[:, None], centres - self._bias, np.nan)
 
@@ -406,7 +404,7 @@ class ConstrainedEKF:
         nis = None
         if n_used > 0:
             try:
-                nis, active = self._update(centres, usable, inferred, active)
+                nis, active = self._update(centres, usable, inferred, active, n_used)
             except LinAlgError:
                 # S (hence P) lost positive definiteness: keep the estimate, restart its uncertainty.
                 self.P = np.eye(self.n_state) * self.tuning.p0_scale
@@ -488,7 +486,12 @@ class ConstrainedEKF:
         kernels.predict(self.x, self.P, self.sigma2, dt)
 
     def _update(
-        self, centres: np.ndarray, usable: np.ndarray, inferred: np.ndarray, prior_active: tuple[str, ...]
+        self,
+        centres: np.ndarray,
+        usable: np.ndarray,
+        inferred: np.ndarray,
+        prior_active: tuple[str, ...],
+        n_used: int,
     ) -> tuple[float, tuple[str, ...]]:
         """The measurement update with the usable rows; returns (NIS, active constraint names).
 
@@ -506,7 +509,7 @@ class ConstrainedEKF:
             kin.positions,
             centres,
             usable,
-            self._all_variances(inferred),
+            self._all_variances(inferred) if self._n_inferred else self._variance,
             self._pelvis_pairs,
             self.tuning.pelvis_error_correlation,
             self._work,
@@ -539,4 +542,4 @@ class ConstrainedEKF:
             if not np.isfinite(p_new).all():
                 raise LinAlgError("non-finite covariance")
             self.P = nearest_positive_definite(p_new)
-        return nis_sum / (3 * int(np.count_nonzero(usable))), active
+        return nis_sum / (3 * n_used), active

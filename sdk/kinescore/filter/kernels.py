@@ -61,6 +61,28 @@ def predict(x: np.ndarray, p: np.ndarray, sigma2: np.ndarray, dt: float) -> None
 
 
 @njit(cache=True)
+def measurement_masks(
+    centres: np.ndarray,
+    states: np.ndarray,
+    not_tracked: int,
+    inferred_state: int,
+    usable: np.ndarray,
+    inferred: np.ndarray,
+) -> tuple[int, int]:
+    """In place: usable[i] = centre i finite and tracked, inferred[i] = usable and INFERRED; returns both counts."""
+    n_used = n_inferred = 0
+    for i in range(centres.shape[0]):
+        ok = states[i] != not_tracked
+        for a in range(3):
+            ok = ok and np.isfinite(centres[i, a])
+        usable[i] = ok
+        inferred[i] = ok and states[i] == inferred_state
+        n_used += ok
+        n_inferred += inferred[i]
+    return n_used, n_inferred
+
+
+@njit(cache=True)
 def clamp(
     x: np.ndarray,
     lower: np.ndarray,

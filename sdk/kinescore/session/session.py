@@ -85,7 +85,8 @@ class Session:
         self.filter = ConstrainedEKF(self.model, filter_tuning(self.profile.tuning), height_m=height_m)
         self.detector = RepetitionDetector(self.profile)
         self._coordinates = self.model.coordinate_names
-        self._rotation = self.model.rotation_mask
+        # Coordinates to display units in one product: rotations to degrees, translations stay in m.
+        self._display_scale = np.where(self.model.rotation_mask, math.degrees(1.0), 1.0)
         self._frames = 0
         self._frames_used = 0
         self._errors = 0
@@ -144,15 +145,15 @@ class Session:
             inferred = int(np.count_nonzero(usable & (states == TrackingState.INFERRED)))
         else:
             n_usable, inferred = out.n_used, out.n_inferred
-        quality = TrackingQuality.model_construct(
-            tracked=n_usable - inferred,
-            inferred=inferred,
-            missing=N_JOINT_CENTRES - n_usable,
-            nis=None,
-            predicted_only=False,
-        )
         events: list = self._tracking_events(t, n_usable > 0)
         if out is None:  # not initialised yet (nobody in view)
+            quality = TrackingQuality.model_construct(
+                tracked=n_usable - inferred,
+                inferred=inferred,
+                missing=N_JOINT_CENTRES - n_usable,
+                nis=None,
+                predicted_only=False,
+            )
             return FrameResult.model_construct(
                 session_id=self.session_id,
                 t=t,
@@ -165,8 +166,13 @@ class Session:
                 error=None,
             )
         self._frames_used += 1
-        quality.nis = out.nis if out.nis is None or math.isfinite(out.nis) else None
-        quality.predicted_only = out.predicted_only
+        quality = TrackingQuality.model_construct(
+            tracked=n_usable - inferred,
+            inferred=inferred,
+            missing=N_JOINT_CENTRES - n_usable,
+            nis=out.nis if out.nis is None or math.isfinite(out.nis) else None,
+            predicted_only=out.predicted_only,
+        )
         if out.reinitialised and self._frames_used > 1:
             self._reinitialisations += 1
             events.append(FilterReinitialised(t=t, reason=out.reinitialised))
@@ -175,8 +181,7 @@ class Session:
         angles = dict(zip(self._coordinates, coords.tolist(), strict=True))
         derived = derived_angles(angles)
         events.extend(self._detect(self.detector.update(t, {**angles, **derived}, valid=not out.predicted_only)))
-        degrees = np.where(self._rotation, np.degrees(coords), coords)
-        angles_deg = dict(zip(self._coordinates, degrees.round(4).tolist(), strict=True))
+        angles_deg = dict(zip(self._coordinates, (coords * self._display_scale).round(4).tolist(), strict=True))
         angles_deg.update({name: round(math.degrees(v), 4) for name, v in derived.items()})
         lengths = out.params[n_coords:].round(5).tolist()
         return FrameResult.model_construct(
