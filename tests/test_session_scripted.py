@@ -28,19 +28,22 @@ EXERCISES = {
     "sit_to_stand": (1, 1.72, [RepSpec(), RepSpec(), RepSpec(partial=True), RepSpec(pause_s=0.5)]),
     "hurdle_step": (2, 1.68, [RepSpec(), RepSpec(), RepSpec(partial=True), RepSpec(), RepSpec()]),
 }
-# Measured with the CEKF and tuning_profiles/*.json of 2026-12-13 (see the report of issue 4). What fails
-# here fails on the filter's angles: with noise="none" the same sessions count exactly.
+# Measured with the CEKF and tuning_profiles/*.json of 2026-12-13 (axial-rotation σ² of deep_squat,
+# sit_to_stand and shoulder_abduction by eq. 7; see docs/accuracy.md). What fails here fails on the angles
+# that the Kinect-like joint centres allow: with noise="none" the same sessions count exactly.
 FILTER_LIMITED = {
-    "trunk_tilt_frontal": "CEKF overshoots the partial side bend (true amplitude ~10°, read 18.1° against the "
-    "partial level 18°: counted as full); on other seeds the bends' returns are late (0.57–0.67 s) or a spike "
-    "makes an extra repetition",
+    "trunk_tilt_frontal": "the partial side bend (true trunk inclination 9.6°) is read 18.1° above rest against the "
+    "partial level 18°, so it counts as full; the raw Kinect SpineBase→SpineShoulder inclination itself reads "
+    "13–21° over that bend (measurement-limited at this seed); on other seeds the bends' returns are late "
+    "(0.57–0.73 s) or a spike makes an extra repetition, and no global Q scale (0.003–1×) passes more than 2 of 6 seeds",
 }
 ROM_ERROR = {
-    "deep_squat": "CEKF knee_angle_r ROM −23/+2/−4° off the truth (rep 0 reads ~20° low over the whole 1 s at the "
-    "bottom: a slow filter error, not noise at the peak, so smoothing the window cannot remove it); noise='none' "
-    "gives +2.7°, camera-fixed offsets alone up to −10°",
-    "sit_to_stand": "CEKF knee_angle_r ROM +9/+17/+23° off the truth (the filter rings ±4° around the stand-up even "
-    "with noise='none': ROM +5°)",
+    "deep_squat": "CEKF knee_angle_r ROM −18/+2/−4° off the truth (rep 0 reads ~15° low over the whole 1 s at the "
+    "bottom); the raw Kinect hip-knee-ankle angle over that repetition is itself −8° off (ROM 108.6° vs 117°): "
+    "per-joint camera-fixed offsets change the angle with the pose; noise='none' gives +2.7°",
+    "sit_to_stand": "CEKF knee_angle_r ROM +9/+18/+16° off the truth; the raw Kinect hip-knee-ankle angle is "
+    "+14/+15/+15° off (the camera-fixed offsets make the seated knee read ~97°), and with noise='none' the filter "
+    "still overshoots both ends of the stand-up: +5.0/+4.9/+5.0°",
 }
 
 
@@ -67,11 +70,8 @@ def run_session(exercise: str, reps, seed: int, height: float, **synth) -> Ran:
 # Empty today. stepping passes with the filter of commit 95eaa47 (the partial step's event 0.14 s after its end)
 # but hangs on the filter's numerics: with that of 32b2e1c the event came 0.63 s after (limit 0.5 s).
 COUNT_FAILS: dict[str, str] = {}
-STILL_FAILS = {
-    "shoulder_abduction": "CEKF arm angles wander at rest: the mean elevation signal spans 7–44° (true ~8°) and one "
-    "28° excursion is reported as a partial repetition",
-}
-START_FAILS = {("sit_to_stand", "mid"): "an extra partial repetition (CEKF knee overshoot while seated)"}
+STILL_FAILS: dict[str, str] = {}
+START_FAILS: dict[tuple[str, str], str] = {}
 
 
 def _marks(key, fails: dict, limited: bool = True) -> list:
