@@ -246,8 +246,10 @@ class Service:
                 sample = try_recv()
                 if sample is None:
                     until = time.perf_counter() + poll_s
+                    # try_recv lets go of the GIL, so control and queries get it within the switch interval.
+                    # No sleep(0) or other system call in this loop: entering the kernel thousands of
+                    # times between frames made the next frames ~40 % slower (caches and predictors).
                     while sample is None and time.perf_counter() < until:
-                        time.sleep(0)  # lets go of the GIL: control and queries are not held up by the poll
                         sample = try_recv()
                 if sample is None:
                     sample = subscriber.recv()  # waits in Rust, without the GIL
