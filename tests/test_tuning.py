@@ -38,16 +38,44 @@ def test_optimal_tuning_lowers_the_error_from_a_poor_start(squat_trial) -> None:
     assert result.trials == [trials[0].name]
 
 
+def test_fixed_groups_stay_where_they_are_held_and_the_others_are_tuned(squat_trial) -> None:
+    profile, trials = squat_trial
+    poor = dict.fromkeys(FilterTuning().sigma2, 1e-2)
+    result = tune_sigma2(
+        trials,
+        variant=profile.tuning.model_variant,
+        start=poor,
+        workers=2,
+        max_evaluations=2,
+        fixed={"hip_rotation": 1e-3, "shoulder_rotation": 2e-3},
+    )
+    assert (result.sigma2["hip_rotation"], result.sigma2["shoulder_rotation"]) == (1e-3, 2e-3)
+    assert set(result.sigma2) == set(FilterTuning().sigma2)
+    assert result.cost_after < result.cost_before  # the free groups moved
+    with pytest.raises(ValueError, match="hip_rotaton"):
+        tune_sigma2(trials, variant=profile.tuning.model_variant, fixed={"hip_rotaton": 1e-3})
+    with pytest.raises(ValueError, match="positive"):
+        tune_sigma2(trials, variant=profile.tuning.model_variant, fixed={"knee": -1.0})
+
+
+def test_tune_command_fix_option_names_a_bad_group() -> None:
+    from kinescore.cli import main
+
+    assert main(["tune", "--exercise", "deep_squat", "--fix", "hip_rotaton=1e-3", "--max-evaluations", "1"]) != 0
+
+
 def test_tune_command_writes_a_valid_tuning_profile(tmp_path, capsys) -> None:
     from kinescore.cli import main
     from kinescore.exercise.profile import load_tuning_file
 
     out = tmp_path / "deep_squat.json"
-    code = main(["tune", "--exercise", "deep_squat", "--seeds", "7", "--max-evaluations", "1", "--out", str(out)])
+    command = ["tune", "--exercise", "deep_squat", "--seeds", "7", "--max-evaluations", "1", "--out", str(out)]
+    code = main([*command, "--fix", "hip_rotation=1e-3"])
     assert code == 0
     tuning = load_tuning_file(out)
     assert tuning.id == "deep_squat" and "optimal" in tuning.provenance.method
     assert "seeds [7]" in tuning.provenance.data
+    assert tuning.q_sigma2.hip_rotation == 1e-3 and "held fixed: hip_rotation=1e-3" in tuning.provenance.method
     printed = json.loads(capsys.readouterr().out)
     assert printed["rmsd_after_deg"] <= printed["rmsd_before_deg"]
 

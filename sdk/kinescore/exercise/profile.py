@@ -54,6 +54,13 @@ SIDES_OF_MODE: dict[str, tuple[Side, ...]] = {
 # The paper's 11 groups of Q (left and right share a group) and the coordinates each one covers: the
 # filter's groups, under the paper's word "trunk" for the filter's "lumbar" group.
 _FILTER_GROUP = {"trunk": "lumbar"}
+
+
+def filter_group_name(group: str) -> str:
+    """A σ² group of a tuning profile under the filter's name for it (kinescore.filter.SIGMA2_GROUPS)."""
+    return _FILTER_GROUP.get(group, group)
+
+
 Q_GROUPS: dict[str, tuple[str, ...]] = {
     {v: k for k, v in _FILTER_GROUP.items()}.get(group, group): names for group, names in SIGMA2_GROUPS.items()
 }
@@ -284,7 +291,7 @@ class QSigma2(_Strict):
 
     def filter_groups(self) -> dict[str, float]:
         """σ² under the filter's group names (kinescore.filter.SIGMA2_GROUPS)."""
-        return {_FILTER_GROUP.get(group, group): value for group, value in self.model_dump().items()}
+        return {filter_group_name(group): value for group, value in self.model_dump().items()}
 
     @classmethod
     def from_filter_groups(cls, sigma2: dict[str, float]) -> QSigma2:

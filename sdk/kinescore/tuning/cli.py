@@ -14,12 +14,22 @@ from kinescore.resources import tuning_profiles_dir
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("tune", help="tune the filter's process noise Q for one exercise (eq. 8)")
     parser.add_argument("--exercise", required=True, help="profile id")
-    parser.add_argument("--dataset", choices=["synth", "uiprmd"], default="synth", help="where the reference comes from")
+    parser.add_argument(
+        "--dataset", choices=["synth", "uiprmd"], default="synth", help="where the reference comes from"
+    )
     parser.add_argument("--data", type=Path, help="data set root (UI-PRMD: the folder holding 'Segmented Movements')")
     parser.add_argument("--subject", type=int, help="subject to tune on (data sets with subjects)")
     parser.add_argument("--seeds", default="101,102,103", help="scripted sessions to tune on (synth)")
     parser.add_argument("--max-evaluations", type=int, default=25, help="optimiser iterations at most")
     parser.add_argument("--box", default="1e-3,1e2", help="σ² search box LOW,HIGH (default: the paper's eq. 8 bounds)")
+    parser.add_argument(
+        "--fix",
+        action="append",
+        default=[],
+        metavar="GROUP=SIGMA2",
+        help="hold a σ² group of the tuning profile at this value instead of tuning it (repeatable), e.g. "
+        "shoulder_rotation=1e-3 for an axial rotation no joint of the cost measures",
+    )
     parser.add_argument("--out", type=Path, help="tuning profile to write (default: the built-in one for the exercise)")
     parser.set_defaults(func=_run)
 
@@ -63,6 +73,23 @@ def _uiprmd_trials(args: argparse.Namespace, profile):  # noqa: ANN001, ANN202 -
     return trials, with_measurement_noise(profile.tuning, noise), data, notes
 
 
+def _fixed_groups(assignments: list[str]) -> dict[str, float]:
+    """`--fix GROUP=SIGMA2` (the tuning profile's group names) as σ² by the filter's group names."""
+    from kinescore.exercise.profile import QSigma2, filter_group_name
+
+    known = list(QSigma2.model_fields)
+    values: dict[str, float] = {}
+    for text in assignments:
+        group, sep, raw = text.partition("=")
+        if not sep or group.strip() not in known:
+            raise ValueError(f"--fix {text!r}: expected GROUP=SIGMA2 with GROUP one of {', '.join(known)}")
+        try:
+            values[group.strip()] = float(raw)
+        except ValueError:
+            raise ValueError(f"--fix {text!r}: {raw!r} is not a number") from None
+    return {filter_group_name(group): value for group, value in values.items()}
+
+
 def _run(args: argparse.Namespace) -> int:
     from kinescore.exercise import load_profile
     from kinescore.exercise.profile import QSigma2
@@ -81,7 +108,10 @@ def _run(args: argparse.Namespace) -> int:
     else:
         trials, start_tuning = synthetic_trials(profile, seeds), profile.tuning
         data = f"scripted sessions (kinescore.synth, paper noise), seeds {list(seeds)}"
-        data_notes = "Scripted truth stands in for a marker-based reference until the exercise is tuned on motion capture."
+        data_notes = (
+            "Scripted truth stands in for a marker-based reference until the exercise is tuned on motion capture."
+        )
+    fixed = _fixed_groups(args.fix)
     base = filter_tuning(start_tuning)
     result = tune_sigma2(
         trials,
@@ -89,6 +119,7 @@ def _run(args: argparse.Namespace) -> int:
         base=base,
         max_evaluations=args.max_evaluations,
         bounds=(low, high),
+        fixed=fixed,
         progress=lambda n, cost: _bar(min(n, args.max_evaluations), args.max_evaluations, f"RMSD {cost**0.5:.2f}°"),
     )
     sys.stderr.write("\n")
@@ -99,7 +130,8 @@ def _run(args: argparse.Namespace) -> int:
             "q_sigma2": q_sigma2,
             "provenance": profile.tuning.provenance.model_validate(
                 {
-                    "method": f"optimal (eq. 8, trust-region-reflective on log10 σ², box [{low:g}, {high:g}])",
+                    "method": f"optimal (eq. 8, trust-region-reflective on log10 σ², box [{low:g}, {high:g}])"
+                    + (f"; held fixed: {', '.join(args.fix)}" if args.fix else ""),
                     "data": data,
                     "date": dt.date.today().isoformat(),
                     "notes": (

@@ -97,8 +97,8 @@ def trial_residuals(model: BodyModel, tuning: FilterTuning, trials: Sequence[Tun
     return np.concatenate(parts)
 
 
-def _tuning_with(base: FilterTuning, log_sigma2: np.ndarray) -> FilterTuning:
-    sigma2 = {g: float(10.0**v) for g, v in zip(GROUPS, log_sigma2, strict=True)}
+def _tuning_with(base: FilterTuning, log_sigma2: np.ndarray, groups: Sequence[str] = GROUPS) -> FilterTuning:
+    sigma2 = {g: float(10.0**v) for g, v in zip(groups, log_sigma2, strict=True)}
     return base.model_copy(update={"sigma2": {**base.sigma2, **sigma2}})
 
 
@@ -106,15 +106,16 @@ def _tuning_with(base: FilterTuning, log_sigma2: np.ndarray) -> FilterTuning:
 _WORKER: dict = {}
 
 
-def _worker_init(variant: str, base: FilterTuning, trials: Sequence[TuningTrial]) -> None:
+def _worker_init(variant: str, base: FilterTuning, trials: Sequence[TuningTrial], groups: Sequence[str]) -> None:
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(1)
-    _WORKER.update(model=BodyModel(variant), base=base, trials=trials)
+    _WORKER.update(model=BodyModel(variant), base=base, trials=trials, groups=tuple(groups))
 
 
 def _worker_residuals(log_sigma2: np.ndarray) -> np.ndarray:
-    return trial_residuals(_WORKER["model"], _tuning_with(_WORKER["base"], log_sigma2), _WORKER["trials"])
+    tuning = _tuning_with(_WORKER["base"], log_sigma2, _WORKER["groups"])
+    return trial_residuals(_WORKER["model"], tuning, _WORKER["trials"])
 
 
 def tune_sigma2(
@@ -126,21 +127,38 @@ def tune_sigma2(
     workers: int | None = None,
     max_evaluations: int = 25,
     bounds: tuple[float, float] = SIGMA2_BOUNDS,
+    fixed: dict[str, float] | None = None,
     progress: Callable[[int, float], None] | None = None,
 ) -> TuningResult:
-    """Solve eq. 8 on `trials`; `start` σ² by group (default: the base tuning's); `bounds` the σ² box."""
+    """Solve eq. 8 on `trials`; `start` σ² by group (default: the base tuning's); `bounds` the σ² box.
+
+    `fixed`: groups held at the σ² given and left out of the search — e.g. a limb's axial rotation,
+    which joint centres cannot see while the limb is straight and which no joint of the cost measures,
+    so eq. 8 has no information about it (docs/filter.md, "Why eq. 8 ends at the box's top").
+    """
+    fixed = dict(fixed or {})
+    unknown = sorted(set(fixed) - set(GROUPS))
+    if unknown:
+        raise ValueError(f"fixed σ² groups {unknown} are not groups of Q; the groups are {', '.join(GROUPS)}")
+    bad = {g: v for g, v in fixed.items() if not (math.isfinite(v) and v > 0.0)}
+    if bad:
+        raise ValueError(f"fixed σ² must be positive and finite, got {bad}")
+    free = tuple(g for g in GROUPS if g not in fixed)
+    if not free:
+        raise ValueError("every σ² group is fixed: nothing left for eq. 8 to tune")
     base = base or FilterTuning()
+    base = base.model_copy(update={"sigma2": {**base.sigma2, **fixed}})
     start_sigma2 = {**base.sigma2, **(start or {})}
     if not 0.0 < bounds[0] < bounds[1]:
         raise ValueError(f"σ² bounds must satisfy 0 < lower < upper, got {bounds}")
-    x0 = np.log10(np.clip([start_sigma2[g] for g in GROUPS], *bounds))
+    x0 = np.log10(np.clip([start_sigma2[g] for g in free], *bounds))
     lower, upper = np.log10(bounds[0]), np.log10(bounds[1])
     x0 = np.clip(x0, lower + 1e-6, upper - 1e-6)
-    workers = workers or min(len(GROUPS) + 1, os.cpu_count() or 1)
+    workers = workers or min(len(free) + 1, os.cpu_count() or 1)
     began = time.perf_counter()
     evaluations = 0
 
-    with ProcessPoolExecutor(workers, initializer=_worker_init, initargs=(variant, base, list(trials))) as pool:
+    with ProcessPoolExecutor(workers, initializer=_worker_init, initargs=(variant, base, list(trials), free)) as pool:
 
         def residuals(x: np.ndarray) -> np.ndarray:
             nonlocal evaluations
@@ -177,7 +195,7 @@ def tune_sigma2(
     if cost_after > cost_before:  # never hand back something worse than the start
         solution.x, cost_after = x0, cost_before
     return TuningResult(
-        sigma2={g: float(10.0**v) for g, v in zip(GROUPS, solution.x, strict=True)},
+        sigma2={**{g: float(10.0**v) for g, v in zip(free, solution.x, strict=True)}, **fixed},
         cost_before=cost_before,
         cost_after=cost_after,
         rmsd_before_deg=math.sqrt(cost_before),
