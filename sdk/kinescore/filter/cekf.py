@@ -367,7 +367,7 @@ class ConstrainedEKF:
             raise FrameOrderError(
                 f"frame at t={t:.6f} s is not after the previous frame (t={self.t:.6f} s): rejected, filter state unchanged"
             )
-        # Fresh masks every frame: the smoother's history and callers may hold on to the last ones.
+        # Fresh masks every frame (two tiny allocations): nothing downstream needs to know of reuse.
         usable, inferred = np.empty(N_JOINT_CENTRES, dtype=np.bool_), np.empty(N_JOINT_CENTRES, dtype=np.bool_)
         states = self._all_tracked if states is None else np.asarray(states, dtype=np.int8)
         if states.shape != (N_JOINT_CENTRES,):

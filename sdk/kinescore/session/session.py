@@ -145,15 +145,15 @@ class Session:
             inferred = int(np.count_nonzero(usable & (states == TrackingState.INFERRED)))
         else:
             n_usable, inferred = out.n_used, out.n_inferred
+        quality = TrackingQuality.model_construct(
+            tracked=n_usable - inferred,
+            inferred=inferred,
+            missing=N_JOINT_CENTRES - n_usable,
+            nis=out.nis if out is not None and out.nis is not None and math.isfinite(out.nis) else None,
+            predicted_only=out is not None and out.predicted_only,
+        )
         events: list = self._tracking_events(t, n_usable > 0)
         if out is None:  # not initialised yet (nobody in view)
-            quality = TrackingQuality.model_construct(
-                tracked=n_usable - inferred,
-                inferred=inferred,
-                missing=N_JOINT_CENTRES - n_usable,
-                nis=None,
-                predicted_only=False,
-            )
             return FrameResult.model_construct(
                 session_id=self.session_id,
                 t=t,
@@ -166,13 +166,6 @@ class Session:
                 error=None,
             )
         self._frames_used += 1
-        quality = TrackingQuality.model_construct(
-            tracked=n_usable - inferred,
-            inferred=inferred,
-            missing=N_JOINT_CENTRES - n_usable,
-            nis=out.nis if out.nis is None or math.isfinite(out.nis) else None,
-            predicted_only=out.predicted_only,
-        )
         if out.reinitialised and self._frames_used > 1:
             self._reinitialisations += 1
             events.append(FilterReinitialised(t=t, reason=out.reinitialised))
