@@ -257,3 +257,30 @@ def test_an_idle_service_sleeps_after_its_poll(client: zenoh.Session, service: S
     time.sleep(1.0)
     cpu_share = (time.process_time() - cpu_before) / (time.monotonic() - wall_before)
     assert cpu_share < 0.2, f"an idle service used {cpu_share:.0%} of a CPU"
+
+
+def test_two_frame_threads_keep_each_sessions_frames_in_order(endpoint: str, squat_frames: list) -> None:
+    # `kinescore serve --threads 2`: each sensor's sessions run on one of the threads, every frame once.
+    with (
+        open_session(zenoh_config("peer", listen=[endpoint])) as zs,
+        open_session(zenoh_config("peer", connect=[endpoint])) as game,
+    ):
+        with pytest.raises(ValueError, match="frame_threads"):
+            Service(zs, frame_threads=0)
+        service = Service(zs, log_path=None, frame_threads=2)
+        frames_out = Inbox(game, keys.ALL_FRAMES)
+        ids = {sensor: start_session(game, sensor_id=sensor, exercise="deep_squat").session_id for sensor in "abc"}
+        threads = [
+            threading.Thread(target=publish_frames, args=(sensor_publisher(game, sensor), squat_frames[:40], 300))
+            for sensor in ids
+        ]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+        assert wait_until(lambda: len(frames_out.items) >= 120)
+        time.sleep(0.1)
+        service.close()
+    for session_id in ids.values():
+        assert [f["t"] for f in frames_out.items if f["session_id"] == session_id] == [f.t for f in squat_frames[:40]]
+    assert len(frames_out.items) == 120
