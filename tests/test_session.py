@@ -89,6 +89,24 @@ def test_partially_tracked_frame_uses_what_is_there(keraal) -> None:
     assert result.quality.missing >= 2 and result.quality.inferred >= 2
 
 
+def test_quality_is_counted_before_the_filter_starts(keraal) -> None:
+    from kinescore.sensors.kinect import KINECT_INDEX
+
+    frame = keraal.frames[0]
+    positions = np.full((25, 3), np.nan)
+    tracking = np.zeros(25, dtype=np.int8)
+    for name, state in (("SpineBase", TrackingState.TRACKED), ("HipLeft", TrackingState.TRACKED)):
+        positions[KINECT_INDEX[name]] = frame.positions[KINECT_INDEX[name]]
+        tracking[KINECT_INDEX[name]] = state
+    positions[KINECT_INDEX["HipRight"]] = frame.positions[KINECT_INDEX["HipRight"]]
+    tracking[KINECT_INDEX["HipRight"]] = TrackingState.INFERRED
+    result = Session("deep_squat").push(Frame(frame.t, positions, tracking))  # too few centres to start
+    assert not result.skipped and result.angles_deg == {}
+    quality = result.quality
+    assert (quality.tracked, quality.inferred, quality.missing) == (2, 1, 12)
+    assert quality.nis is None and not quality.predicted_only
+
+
 def test_finish_and_summary_serialise(keraal, tmp_path) -> None:
     session = Session("trunk_tilt_frontal", session_id="abc123")
     for frame in keraal.frames:

@@ -175,7 +175,8 @@ class ConstrainedEKF:
         self._worst_offset = 0.0
         self._offset_frames = 0
         self._updates = 0
-        self._n_inferred = 0
+        # (usable, inferred) joint centres of the last frame given to `step`, also when it returned None.
+        self.measured: tuple[int, int] = (0, 0)
         self._all_tracked = np.full(N_JOINT_CENTRES, int(TrackingState.TRACKED), dtype=np.int8)
 
     # --- set-up ------------------------------------------------------------------------------
@@ -372,7 +373,8 @@ class ConstrainedEKF:
         states = self._all_tracked if states is None else np.asarray(states, dtype=np.int8)
         if states.shape != (N_JOINT_CENTRES,):
             raise ValueError(f"expected {N_JOINT_CENTRES} tracking states, got shape {states.shape}")
-        n_used, self._n_inferred = kernels.measurement_masks(centres, states, _NOT_TRACKED, _INFERRED, usable, inferred)
+        self.measured = kernels.measurement_masks(centres, states, _NOT_TRACKED, _INFERRED, usable, inferred)
+        n_used = self.measured[0]
         if self._has_bias or n_used < N_JOINT_CENTRES:
             centres = np.where(usable[:, None], centres - self._bias, np.nan)
 
@@ -456,7 +458,7 @@ class ConstrainedEKF:
             active,
             nis,
             n_used,
-            self._n_inferred,
+            self.measured[1],
             reason,
             predicted_only=predicted_only,
         )
@@ -509,7 +511,7 @@ class ConstrainedEKF:
             kin.positions,
             centres,
             usable,
-            self._all_variances(inferred) if self._n_inferred else self._variance,
+            self._all_variances(inferred),
             self._pelvis_pairs,
             self.tuning.pelvis_error_correlation,
             self._work,

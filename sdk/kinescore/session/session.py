@@ -19,7 +19,7 @@ import numpy as np
 from kinescore.exercise import Profile, RepCompleted, RepetitionDetector, SetCompleted, TuningProfile, load_profile
 from kinescore.filter import ConstrainedEKF, FilterTuning
 from kinescore.model import BodyModel, derived_angles
-from kinescore.sensors import Frame, TrackingState
+from kinescore.sensors import Frame
 from kinescore.sensors.mapping import CAMERA_TO_MODEL, MODEL_JOINT_CENTRES, N_JOINT_CENTRES, model_measurement
 from kinescore.session.results import (
     FilterReinitialised,
@@ -139,12 +139,7 @@ class Session:
         self._frames += 1
         self._t_first = t if self._t_first is None else self._t_first
         self._t_last = t
-        if out is None:  # not initialised: the filter did not look at the centres
-            usable = np.isfinite(centres).all(axis=1) & (states != TrackingState.NOT_TRACKED)
-            n_usable = int(np.count_nonzero(usable))
-            inferred = int(np.count_nonzero(usable & (states == TrackingState.INFERRED)))
-        else:
-            n_usable, inferred = out.n_used, out.n_inferred
+        n_usable, inferred = self.filter.measured  # counted by the filter even before it initialises
         quality = TrackingQuality.model_construct(
             tracked=n_usable - inferred,
             inferred=inferred,
