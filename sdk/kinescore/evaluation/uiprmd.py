@@ -25,7 +25,8 @@ from scipy.spatial.transform import Rotation
 from kinescore.evaluation.metrics import method_result, rmsd_and_cc, summarise
 from kinescore.exercise import load_profile
 from kinescore.exercise.profile import TuningProfile
-from kinescore.filter import ConstrainedEKF, FilterTuning
+from kinescore.filter import FilterTuning
+from kinescore.filter.run import filter_measurements
 from kinescore.model import BodyModel
 from kinescore.model.derived import DERIVED_ANGLES
 from kinescore.reference.align import time_normalise
@@ -73,13 +74,7 @@ def kinect_own_angles(angles_path: Path, positions_path: Path) -> dict[str, np.n
 
 def run_filter(model: BodyModel, tuning: FilterTuning, trial: PairedTrial) -> np.ndarray:
     """(n, n_params) the CEKF's parameters per Kinect frame; NaN before it initialises."""
-    ekf = ConstrainedEKF(model, tuning)
-    out = np.full((trial.times.size, model.n_params), np.nan)
-    for k, (t, centres, states) in enumerate(zip(trial.times, trial.centres, trial.states, strict=True)):
-        result = ekf.step(t, centres, states)
-        if result is not None:
-            out[k] = result.params
-    return out
+    return filter_measurements(model, tuning, trial.times, trial.centres, trial.states)
 
 
 def _angle(params: np.ndarray, model: BodyModel, name: str) -> np.ndarray:

@@ -2,6 +2,8 @@
 
 Frames that are not later than the previous one are left out (and counted), because a recording
 file may repeat a timestamp; the live filter raises FrameOrderError for them instead.
+`filter_measurements` does the same for measurements already stacked (sensors.recording_measurement)
+and returns the parameters only: what tuning and evaluation compare with a reference.
 """
 
 from __future__ import annotations
@@ -9,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
+import numpy as np
 from threadpoolctl import threadpool_limits
 
 from kinescore.filter.cekf import ConstrainedEKF, FilterOutput, FrameOrderError
@@ -52,3 +55,24 @@ def filter_frames(
         if smooth:
             run.outputs = smooth_outputs(run.outputs, cekf.history, model.n_coords, model.n_lengths)
     return run
+
+
+def filter_measurements(
+    model: BodyModel,
+    tuning: FilterTuning,
+    times: np.ndarray,
+    centres: np.ndarray,
+    states: np.ndarray,
+    *,
+    height_m: float | None = None,
+    constrained: bool = True,
+) -> np.ndarray:
+    """(n, n_params) the CEKF's parameters at each of n stacked frames (times (n,), centres (n, 15, 3) model
+    frame, states (n, 15)); NaN rows before the filter initialises."""
+    cekf = ConstrainedEKF(model, tuning, height_m=height_m, constrained=constrained)
+    params = np.full((len(times), model.n_params), np.nan)
+    for k, (t, frame_centres, frame_states) in enumerate(zip(times, centres, states, strict=True)):
+        out = cekf.step(t, frame_centres, frame_states)
+        if out is not None:
+            params[k] = out.params
+    return params

@@ -19,7 +19,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares
 
-from kinescore.filter import SIGMA2_GROUPS, ConstrainedEKF, FilterTuning
+from kinescore.filter import SIGMA2_GROUPS, FilterTuning
+from kinescore.filter.run import filter_measurements
 from kinescore.model import BodyModel
 from kinescore.model.derived import DERIVED_ANGLES
 
@@ -77,13 +78,10 @@ def angle_columns(coordinate_names: Sequence[str], joints: Sequence[str]) -> Cal
 
 def run_trial(model: BodyModel, tuning: FilterTuning, trial: TuningTrial, constrained: bool = True) -> np.ndarray:
     """The filter's angles (n, k) for the trial's joints; NaN before the filter initialises."""
-    ekf = ConstrainedEKF(model, tuning, height_m=trial.height_m, constrained=constrained)
-    coords = np.full((len(trial.times), model.n_coords), np.nan)
-    for k, (t, centres, states) in enumerate(zip(trial.times, trial.centres, trial.states, strict=True)):
-        result = ekf.step(t, centres, states)
-        if result is not None:
-            coords[k] = result.params[: model.n_coords]
-    return angle_columns(model.coordinate_names, trial.joints)(coords)
+    params = filter_measurements(
+        model, tuning, trial.times, trial.centres, trial.states, height_m=trial.height_m, constrained=constrained
+    )
+    return angle_columns(model.coordinate_names, trial.joints)(params[:, : model.n_coords])
 
 
 def trial_residuals(model: BodyModel, tuning: FilterTuning, trials: Sequence[TuningTrial]) -> np.ndarray:
