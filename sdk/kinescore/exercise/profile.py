@@ -54,6 +54,7 @@ SIDES_OF_MODE: dict[str, tuple[Side, ...]] = {
 # The paper's 11 groups of Q (left and right share a group) and the coordinates each one covers: the
 # filter's groups, under the paper's word "trunk" for the filter's "lumbar" group.
 _FILTER_GROUP = {"trunk": "lumbar"}
+_PROFILE_GROUP = {v: k for k, v in _FILTER_GROUP.items()}
 
 
 def filter_group_name(group: str) -> str:
@@ -62,12 +63,12 @@ def filter_group_name(group: str) -> str:
 
 
 Q_GROUPS: dict[str, tuple[str, ...]] = {
-    {v: k for k, v in _FILTER_GROUP.items()}.get(group, group): names for group, names in SIGMA2_GROUPS.items()
+    _PROFILE_GROUP.get(group, group): names for group, names in SIGMA2_GROUPS.items()
 }
 
 
 def _q_default(group: str) -> float:
-    return DEFAULT_SIGMA2[_FILTER_GROUP.get(group, group)]
+    return DEFAULT_SIGMA2[filter_group_name(group)]
 
 
 # The paper's §3.4 measurement noise (Kinect v2 minus reference joint centres), per camera axis (m²).
@@ -296,8 +297,7 @@ class QSigma2(_Strict):
     @classmethod
     def from_filter_groups(cls, sigma2: dict[str, float]) -> QSigma2:
         """σ² given under the filter's group names."""
-        profile_name = {v: k for k, v in _FILTER_GROUP.items()}
-        return cls.model_validate({profile_name.get(group, group): value for group, value in sigma2.items()})
+        return cls.model_validate({_PROFILE_GROUP.get(group, group): value for group, value in sigma2.items()})
 
 
 class AxisValues(_Strict):
