@@ -138,7 +138,7 @@ class Service:
             name: self.zsession.declare_publisher(
                 keys.session_key(template, session_id),
                 encoding=JSON,
-                congestion_control=zenoh.CongestionControl.BLOCK,
+                congestion_control=BLOCK,
                 express=True,
             )
             for name, template in (
@@ -161,7 +161,7 @@ class Service:
                         load[index] += 1
                     self._thread_of_sensor[live.sensor_id] = load.index(min(load))
         except msg.ControlError:
-            self._undeclare(live)  # outside the lock: the frame callback, on Zenoh's thread, takes it
+            self._undeclare(live)  # outside the lock: Zenoh is never called with it held (its threads take it)
             raise
         with live.lock:
             self._publish_status(live, force=True)
