@@ -169,3 +169,16 @@ def test_shoulder_elevation_is_the_same_on_both_euler_branches(model: BodyModel)
         p = model.positions(params)
         arm = p[MODEL_JOINT_CENTRES.index("ElbowRight")] - p[MODEL_JOINT_CENTRES.index("ShoulderRight")]
         assert np.degrees(principal) == pytest.approx(np.degrees(np.arccos(-arm[1] / np.linalg.norm(arm))), abs=1e-6)
+
+
+def test_shoulder_elevation_of_an_unestimated_frame_is_nan() -> None:
+    # Tuning and evaluation series carry NaN before the filter starts: those frames must not read 0°.
+    from kinescore.model import derived_angles
+    from kinescore.tuning.optimal import angle_columns
+
+    assert np.isnan(derived_angles({"arm_flex_r": np.nan, "arm_add_r": 0.3})["shoulder_elevation_r"])
+    names = ("arm_flex_r", "arm_add_r")
+    coords = np.array([[np.nan, np.nan], [0.5, 0.2]])
+    values = angle_columns(names, ("shoulder_elevation_r", "arm_flex_r"))(coords)
+    assert np.isnan(values[0]).all()
+    assert values[1] == pytest.approx([np.arccos(np.cos(0.5) * np.cos(0.2)), 0.5])

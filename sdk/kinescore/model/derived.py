@@ -16,8 +16,9 @@ from collections.abc import Callable, Mapping
 
 
 def _elevation(flexion: float, adduction: float) -> float:
-    # Scalars, every frame of a live session: math rather than numpy (a fifth of the cost).
-    return math.acos(max(-1.0, min(1.0, math.cos(flexion) * math.cos(adduction))))
+    # Scalars, every frame of a live session: math rather than numpy (a fifth of the cost). The clip keeps
+    # the cosine first in min/max, so that NaN (a frame without an estimate) stays NaN, as np.clip did.
+    return math.acos(min(max(math.cos(flexion) * math.cos(adduction), -1.0), 1.0))
 
 
 # name -> (the coordinates it is computed from, the function of those coordinates in radians)

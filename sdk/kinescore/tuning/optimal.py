@@ -23,6 +23,7 @@ from kinescore.filter import SIGMA2_GROUPS, FilterTuning
 from kinescore.filter.run import filter_measurements
 from kinescore.model import BodyModel
 from kinescore.model.derived import DERIVED_ANGLES
+from kinescore.reference.angles import derived_series
 
 SIGMA2_BOUNDS = (1e-3, 1e2)  # the paper's eq. 8
 GROUPS: tuple[str, ...] = tuple(SIGMA2_GROUPS)
@@ -67,8 +68,7 @@ def angle_columns(coordinate_names: Sequence[str], joints: Sequence[str]) -> Cal
         columns = []
         for joint in joints:
             if joint in DERIVED_ANGLES:
-                sources, function = DERIVED_ANGLES[joint]
-                columns.append(np.array([function(*row) for row in coords[:, [index[s] for s in sources]]]))
+                columns.append(derived_series(coords, tuple(coordinate_names), joint))
             else:
                 columns.append(coords[:, index[joint]])
         return np.column_stack(columns)
