@@ -22,7 +22,7 @@ import numpy as np
 
 from kinescore.filter.cekf import ConstrainedEKF
 from kinescore.model import DEFAULT_VARIANT, BodyModel
-from kinescore.sensors import recording_measurement
+from kinescore.sensors import TrackingState, recording_measurement
 
 # Coordinates moved by the synthetic pose: (name, mean rad, amplitude rad, frequency Hz).
 SYNTHETIC_MOTION: tuple[tuple[str, float, float, float], ...] = (
@@ -67,7 +67,7 @@ def benchmark_frames(
         from kinescore.synth import synthesize
     except ImportError:
         times, _, centres = synthetic_session(model, n_frames, seed)
-        tracked = np.full(15, 2, dtype=np.int8)
+        tracked = np.full(15, int(TrackingState.TRACKED), dtype=np.int8)
         return "synthetic_session", [(t, c, tracked) for t, c in zip(times, centres, strict=True)]
     frames: list[tuple[float, np.ndarray, np.ndarray]] = []
     reps = max(3, n_frames // 100)
@@ -115,9 +115,9 @@ def bench_speed(n_frames: int = 3000, variant: str = DEFAULT_VARIANT, seed: int 
             # Δt changes every frame, so F and Q are rebuilt as any filterpy user must (eq. 2, eq. 6).
             ekf.F, ekf.Q = cekf.transition_matrix(t - previous), cekf.process_noise_matrix(t - previous)
             ekf.predict()
-            usable = np.isfinite(z).all(axis=1) & (states != 0)
+            usable = np.isfinite(z).all(axis=1) & (states != TrackingState.NOT_TRACKED)
             if usable.any():
-                r = cekf.measurement_covariance(usable, states == 1)
+                r = cekf.measurement_covariance(usable, states == TrackingState.INFERRED)
                 ekf.update(z[usable].ravel(), jacobian, measure, R=r, args=(usable,), hx_args=(usable,))
             fp_cpu.append(time.thread_time() - c0)
             fp_wall.append(time.perf_counter() - w0)
