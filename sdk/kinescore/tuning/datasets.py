@@ -27,10 +27,10 @@ from kinescore.exercise.profile import MeasurementNoise, TuningProfile
 from kinescore.filter import FilterTuning
 from kinescore.filter.noise import frequency_content, sigma2_from_frequency
 from kinescore.filter.tuning import GROUP_OF_COORDINATE
-from kinescore.model import BodyModel, derived_angles
+from kinescore.model import BodyModel
 from kinescore.model.derived import DERIVED_ANGLES
 from kinescore.reference import Alignment, align_repetitions, r_from_alignments
-from kinescore.reference.angles import ReferenceAngles, reference_angles, vicon_reference_centres
+from kinescore.reference.angles import ReferenceAngles, derived_series, reference_angles, vicon_reference_centres
 from kinescore.sensors import read_recording, recording_measurement
 from kinescore.sensors.mapping import MODEL_JOINT_CENTRES
 from kinescore.tuning.optimal import TuningTrial, angle_columns
@@ -89,13 +89,14 @@ class PairedTrial:
     kinect_angles: Path | None
 
     def reference_angle(self, name: str) -> np.ndarray:
-        """(n_kinect,) a coordinate or derived angle of the reference at the Kinect frames."""
+        """(n_kinect,) a coordinate or derived angle of the reference at the Kinect frames; NaN for an angle
+        the reference's model variant does not have."""
         names = self.reference.coordinate_names
         if name in names:
             return self.reference_params[:, names.index(name)]
-        return np.array(
-            [derived_angles(dict(zip(names, row, strict=False))).get(name, np.nan) for row in self.reference_params]
-        )
+        if name in DERIVED_ANGLES and set(DERIVED_ANGLES[name][0]) <= set(names):
+            return derived_series(self.reference_params, names, name)
+        return np.full(self.times.size, np.nan)
 
     def tuning_trial(self, joints: Sequence[str]) -> TuningTrial:
         reference = np.column_stack([self.reference_angle(j) for j in joints])
