@@ -109,7 +109,8 @@ def _trial_length_problem(
     rows = [np.repeat(u, 3) for u in usable]
     targets = [c[u].ravel() for c, u in zip(centres, usable, strict=True)]
     lower_c, upper_c = model.lower, model.upper
-    lower_l, upper_l = parameter_bounds(model, height_m)[0][nc:], parameter_bounds(model, height_m)[1][nc:]
+    lower_p, upper_p = parameter_bounds(model, height_m)
+    lower_l, upper_l = lower_p[nc:], upper_p[nc:]
     lower = np.concatenate([np.tile(lower_c, m), lower_l])
     upper = np.concatenate([np.tile(upper_c, m), upper_l])
     margin = 1e-7 * np.maximum(upper - lower, 1e-6)
