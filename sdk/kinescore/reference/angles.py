@@ -24,6 +24,16 @@ the hip midpoint along the pelvis's own backward axis (mid-ASIS -> mid-PSIS, mad
 the hip axis) by half the hip distance x tan(HIP_FORWARD_ANGLE_RAD): 42 mm for 0.18 m between hips,
 against the 37 mm measured between UI-PRMD's Kinect SpineBase and its hips (docs/reference.md).
 `vicon_reference_angles` does both steps from a UI-PRMD Vicon file.
+
+That lever is short (42 mm), so with every centre weighted alike the fit still traded pelvis tilt
+for the centres it reaches badly (the trunk and ankles, whose marker-based distances vary over a
+trial while the model's lengths cannot): on the 200 shared repetitions its hip flexion was 5°
+(median) and up to 21° off the centres' own three-point hip flexion, 48 repetitions by more than
+10° (m01 s02, m04, m05; standing at the end of m01_s02_e01: pelvis tilt -46° against -20° from
+the markers, hip flexion 58° against 33° three-point and 34° in UI-PRMD's own Vicon angles, lumbar
+extension 34° against 4°). The pelvis is the best-measured segment (four markers on bone, three
+centres), so steps 2 and 3 weight the residuals of SpineBase and the hips by PELVIS_WEIGHT = 10
+(`centre_weights`); 10 and 30 give the same angles within 0.2°, 3 leaves 2-3° (docs/reference.md).
 """
 
 from __future__ import annotations
@@ -46,6 +56,7 @@ from kinescore.sensors.mapping import MODEL_JOINT_CENTRES
 _SPINE_BASE, _HIP_R, _HIP_L = (MODEL_JOINT_CENTRES.index(n) for n in ("SpineBase", "HipRight", "HipLeft"))
 
 DEFAULT_SUBSAMPLE = 24  # frames in the whole-trial length problem
+PELVIS_WEIGHT = 10.0  # residual weight of SpineBase and the hips (module doc)
 MIN_CENTRES = 5  # as fit_frame
 
 
@@ -100,13 +111,26 @@ def _subsample(usable: np.ndarray, count: int) -> np.ndarray:
     return frames[np.unique(np.linspace(0, frames.size - 1, count).round().astype(int))]
 
 
+def centre_weights(pelvis_weight: float = PELVIS_WEIGHT) -> np.ndarray:
+    """(15,) residual weight of each joint centre: `pelvis_weight` for SpineBase and the hips, 1 elsewhere."""
+    weights = np.ones(len(MODEL_JOINT_CENTRES))
+    weights[[_SPINE_BASE, _HIP_R, _HIP_L]] = pelvis_weight
+    return weights
+
+
 def _trial_length_problem(
-    model: BodyModel, centres: np.ndarray, start: np.ndarray, lengths: np.ndarray, height_m: float | None
+    model: BodyModel,
+    centres: np.ndarray,
+    start: np.ndarray,
+    lengths: np.ndarray,
+    height_m: float | None,
+    weights: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """Step 2: coordinates of m frames + shared lengths. centres (m, 15, 3), start (m, n_coords)."""
     m, nc, nl = centres.shape[0], model.n_coords, model.n_lengths
     usable = np.isfinite(centres).all(axis=2)  # (m, 15)
     rows = [np.repeat(u, 3) for u in usable]
+    row_weights = [np.repeat(weights[u], 3) for u in usable]
     targets = [c[u].ravel() for c, u in zip(centres, usable, strict=True)]
     lower_c, upper_c = model.lower, model.upper
     lower_p, upper_p = parameter_bounds(model, height_m)
@@ -123,14 +147,17 @@ def _trial_length_problem(
     def residual(x: np.ndarray) -> np.ndarray:
         coords, lens = unpack(x)
         return np.concatenate(
-            [model.positions(np.concatenate([coords[i], lens]))[usable[i]].ravel() - targets[i] for i in range(m)]
+            [
+                row_weights[i] * (model.positions(np.concatenate([coords[i], lens]))[usable[i]].ravel() - targets[i])
+                for i in range(m)
+            ]
         )
 
     def jacobian(x: np.ndarray) -> csr_matrix:
         coords, lens = unpack(x)
         jac = lil_matrix((int(offsets[-1]), m * nc + nl))
         for i in range(m):
-            block = model.kinematics(np.concatenate([coords[i], lens])).jacobian[rows[i]]
+            block = row_weights[i][:, None] * model.kinematics(np.concatenate([coords[i], lens])).jacobian[rows[i]]
             jac[offsets[i] : offsets[i + 1], i * nc : (i + 1) * nc] = block[:, :nc]
             jac[offsets[i] : offsets[i + 1], m * nc :] = block[:, nc:]
         return jac.tocsr()
@@ -139,7 +166,37 @@ def _trial_length_problem(
         residual, x0, jac=jacobian, bounds=(lower, upper), method="trf", tr_solver="lsmr", x_scale="jac", max_nfev=100
     )
     coords, lens = unpack(solution.x)
-    return coords, lens, float(np.sqrt(np.mean(solution.fun**2) * 3.0))
+    unweighted = residual(solution.x) / np.concatenate(row_weights)
+    return coords, lens, float(np.sqrt(np.mean(unweighted**2) * 3.0))
+
+
+def fit_reference_frame(
+    model: BodyModel, centres: np.ndarray, start: np.ndarray, lengths: np.ndarray, weights: np.ndarray
+) -> tuple[np.ndarray, float]:
+    """One frame at fixed lengths, weighted joint-centre residuals -> (params, unweighted RMS residual in m).
+
+    As `kinescore.model.ik.fit_frame` with `lengths`, plus the per-centre weights (`centre_weights`).
+    """
+    usable = np.isfinite(centres).all(axis=1)
+    rows = np.repeat(usable, 3)
+    row_weights = np.repeat(weights[usable], 3)
+    target = centres[usable].ravel()
+    lower, upper = parameter_bounds(model, None, lengths)
+    margin = 1e-7 * np.maximum(upper - lower, 1e-6)
+    x0 = np.clip(np.concatenate([start[: model.n_coords], lengths]), lower + margin, upper - margin)
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        return row_weights * (model.kinematics(x).positions[usable].ravel() - target)
+
+    def jacobian(x: np.ndarray) -> np.ndarray:
+        return row_weights[:, None] * model.kinematics(x).jacobian[rows]
+
+    tol = 1e-10
+    sol = least_squares(
+        residual, x0, jac=jacobian, bounds=(lower, upper), method="trf", x_scale="jac",
+        ftol=tol, xtol=tol, gtol=tol, max_nfev=500,
+    )  # fmt: skip
+    return sol.x, float(np.sqrt(np.mean((sol.fun / row_weights) ** 2) * 3.0))
 
 
 def reference_angles(
@@ -149,8 +206,12 @@ def reference_angles(
     *,
     height_m: float | None = None,
     subsample: int = DEFAULT_SUBSAMPLE,
+    pelvis_weight: float = PELVIS_WEIGHT,
 ) -> ReferenceAngles:
-    """Reference angles of a trial: (n, 15, 3) model-frame joint centres (NaN rows = missing) -> per frame."""
+    """Reference angles of a trial: (n, 15, 3) model-frame joint centres (NaN rows = missing) -> per frame.
+
+    pelvis_weight: the residual weight of SpineBase and the hips (1 = every centre alike, see the module doc).
+    """
     centres = np.asarray(centres, dtype=float)
     if centres.ndim != 3 or centres.shape[1:] != (len(model.frame_ids), 3):
         raise ReferenceAnglesError(f"expected (n_frames, {len(model.frame_ids)}, 3) joint centres, got {centres.shape}")
@@ -166,8 +227,11 @@ def reference_angles(
     free = np.stack([fit_frame(model, centres[i], height_m=height_m).params for i in picked])
     lengths = np.median(free[:, nc:], axis=0)
     # 2. the whole-trial problem, from per-frame fits at those lengths.
-    start = np.stack([fit_frame(model, centres[i], start=free[k], lengths=lengths).params for k, i in enumerate(picked)])
-    _, lengths, subsample_rms = _trial_length_problem(model, centres[picked], start[:, :nc], lengths, height_m)
+    start = np.stack(
+        [fit_frame(model, centres[i], start=free[k], lengths=lengths).params for k, i in enumerate(picked)]
+    )
+    weights = centre_weights(pelvis_weight)
+    _, lengths, subsample_rms = _trial_length_problem(model, centres[picked], start[:, :nc], lengths, height_m, weights)
     # 3. every frame at the trial's lengths, warm-started.
     n = centres.shape[0]
     params = np.full((n, model.n_params), np.nan)
@@ -178,8 +242,8 @@ def reference_angles(
         if not usable[i]:
             continue
         seed = previous if previous is not None else start[int(np.argmin(np.abs(picked - first)))]
-        fit = fit_frame(model, centres[i], start=seed, lengths=lengths)
-        params[i], rms[i], previous = fit.params, fit.rms_m, fit.params
+        params[i], rms[i] = fit_reference_frame(model, centres[i], seed, lengths, weights)
+        previous = params[i]
     params[usable, nc:] = lengths  # exactly constant (fit_frame pins them within 1e-9)
     return ReferenceAngles(
         times=np.arange(n) / rate_hz,
@@ -219,7 +283,9 @@ def vicon_reference_centres(path: str) -> tuple[np.ndarray, float]:
     return model_consistent_spine_base(centres, asis, psis), trial.rate_hz
 
 
-def vicon_reference_angles(path: str, model: BodyModel, subsample: int = DEFAULT_SUBSAMPLE) -> ReferenceAngles:
+def vicon_reference_angles(
+    path: str, model: BodyModel, subsample: int = DEFAULT_SUBSAMPLE, pelvis_weight: float = PELVIS_WEIGHT
+) -> ReferenceAngles:
     """Reference angles of one UI-PRMD Vicon repetition (markers -> centres -> whole-trial MKO)."""
     centres, rate_hz = vicon_reference_centres(path)
-    return reference_angles(model, centres, rate_hz, subsample=subsample)
+    return reference_angles(model, centres, rate_hz, subsample=subsample, pelvis_weight=pelvis_weight)
