@@ -1,14 +1,23 @@
-"""`kinescore evaluate` on UI-PRMD: the CEKF (optimal and classical tuning) and the Kinect's own angles vs Vicon.
+"""`kinescore evaluate` on UI-PRMD: the CEKF and its baselines against one Vicon reference, on the same frames.
 
 Per repetition, over the Kinect frames inside the Vicon repetition (kinescore.tuning.datasets): RMSD
-(deg) and Pearson CC of each joint of interest; mean ± SD over repetitions. Methods:
+(deg) and Pearson CC of each joint of interest (evaluation.metrics); mean ± SD over repetitions.
+Before anything is run, every repetition's reference is checked (`reference.quality`: the fit against
+three-point angles of its own Vicon centres, and its residual); a repetition whose reference failed
+is reported under "excluded_repetitions" / "reference_check" and left out of every method. Methods:
 - "optimal": the CEKF with the tuning profile's Q and R (the exercise's built-in profile, or --tuning);
+- "smoothed": the same CEKF run, RTS-smoothed (kinescore.filter.smoother);
 - "classical": the same R, Q by eq. 6-7 from the evaluated repetitions' reference trajectories;
 - "kinect": the Kinect's own angles (the UI-PRMD angles files), where a coordinate maps cleanly: knee
   and elbow flexion, the angle between the parent bone and the child bone after the joint's rotation
   (Rz·Ry·Rx of the file's Euler angles; twist about the bone drops out). The hip, shoulder and trunk
   angles of the file are Euler angles of its own skeleton's segment frames, whose axes are not the
-  model's (and not documented): they are not converted.
+  model's (and not documented): they are not converted;
+- "geometric": the model's geometric angles of the raw Kinect joint centres, frame by frame;
+- "one_euro": those smoothed by the One-Euro filter, standard parameters; "one_euro_best": the best
+  (lowest mean RMSD) of a small sweep, chosen on the evaluated repetitions themselves (optimistic).
+Every method is scored on the same frames: per repetition and joint, those where the reference and
+every method that has the joint are finite.
 SPM (paper Fig. 6): a paired t-test (spm1d) of |optimal - reference| against |classical - reference|
 on time-normalised repetitions (101 samples).
 """
@@ -22,17 +31,20 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from kinescore.evaluation import baselines
+from kinescore.evaluation.baselines import ONE_EURO_STANDARD, ONE_EURO_SWEEP, one_euro
 from kinescore.evaluation.metrics import method_result, rmsd_and_cc, summarise
 from kinescore.exercise import load_profile
 from kinescore.exercise.profile import TuningProfile
 from kinescore.filter import FilterTuning
-from kinescore.filter.run import filter_measurements
 from kinescore.model import BodyModel
 from kinescore.model.derived import DERIVED_ANGLES
 from kinescore.reference.align import time_normalise
 from kinescore.reference.angles import derived_series
+from kinescore.reference.quality import ReferenceQuality, reference_quality
+from kinescore.reference.vicon_angles import read_vicon_angles
 from kinescore.session import filter_tuning
-from kinescore.tuning.datasets import PairedTrial, classical_tuning, uiprmd_movement, uiprmd_trials
+from kinescore.tuning.datasets import PairedTrial, _existing, classical_tuning, uiprmd_movement, uiprmd_trials
 
 # UI-PRMD Kinect joint index of (the joint, its child) for the angles that map cleanly.
 KINECT_HINGES: dict[str, tuple[int, int]] = {
@@ -41,7 +53,11 @@ KINECT_HINGES: dict[str, tuple[int, int]] = {
     "elbow_flex_r": (12, 13),
     "elbow_flex_l": (8, 9),
 }
-PAPER_TABLE1 = {"optimal": {"mean_rmsd_deg": 9.7, "mean_cc": 0.80}, "classical": {"mean_rmsd_deg": 16.4, "mean_cc": 0.70}}
+VICON_ANGLES_FOLDER = Path("Segmented Movements") / "Vicon" / "Angles"
+PAPER_TABLE1 = {
+    "optimal": {"mean_rmsd_deg": 9.7, "mean_cc": 0.80},
+    "classical": {"mean_rmsd_deg": 16.4, "mean_cc": 0.70},
+}
 
 
 def _read_table(path: Path) -> np.ndarray:
@@ -72,15 +88,44 @@ def kinect_own_angles(angles_path: Path, positions_path: Path) -> dict[str, np.n
     return out
 
 
-def run_filter(model: BodyModel, tuning: FilterTuning, trial: PairedTrial) -> np.ndarray:
-    """(n, n_params) the CEKF's parameters per Kinect frame; NaN before it initialises."""
-    return filter_measurements(model, tuning, trial.times, trial.centres, trial.states)
+def run_filter(model: BodyModel, tuning: FilterTuning, trial: PairedTrial, smooth: bool = False) -> np.ndarray:
+    """(n, n_params) the CEKF's (with `smooth`: the RTS smoother's) parameters per Kinect frame; NaN before it starts."""
+    return baselines.run_filter(model, tuning, trial.times, trial.centres, trial.states, smooth=smooth)
 
 
 def _angle(params: np.ndarray, model: BodyModel, name: str) -> np.ndarray:
     if name in DERIVED_ANGLES:
         return derived_series(params, model.coordinate_names, name)
     return params[:, model.index(name)]
+
+
+def check_reference(root: Path, trial: PairedTrial, model: BodyModel) -> ReferenceQuality:
+    """The repetition's reference against the three-point angles of its Vicon centres (reference.quality)."""
+    path = _existing(root / VICON_ANGLES_FOLDER, f"{trial.name}_angles")
+    vicon = read_vicon_angles(path) if path is not None else None
+    if trial.vicon_centres is None:
+        raise ValueError(f"{trial.name}: the paired trial has no Vicon centres to check its reference against")
+    return reference_quality(model, trial.reference, trial.vicon_centres, trial.name, vicon)
+
+
+Series = list[dict[str, np.ndarray]]  # per repetition: joint -> (n_kinect,) radians
+
+
+def _on_common_frames(series: dict[str, Series], references: Series, joints: Sequence[str]) -> None:
+    """Set every method's estimate to NaN where the reference or any method (that has the joint) is NaN."""
+    for i, reference in enumerate(references):
+        for joint in joints:
+            valid = np.isfinite(reference[joint])
+            for runs in series.values():
+                if joint in runs[i]:
+                    valid &= np.isfinite(runs[i][joint])
+            for runs in series.values():
+                if joint in runs[i]:
+                    runs[i][joint] = np.where(valid, runs[i][joint], np.nan)
+
+
+def _per_repetition(runs: Series, references: Series) -> list[dict[str, tuple[float, float]]]:
+    return [{j: _metrics(est[j], ref[j]) for j in est} for est, ref in zip(runs, references, strict=True)]
 
 
 def evaluate_uiprmd(
@@ -91,32 +136,45 @@ def evaluate_uiprmd(
     figures: Path | None = None,
 ) -> dict[str, object]:
     """The evaluation as a JSON-ready dict (see the module doc); PNGs into `figures` if given."""
+    root = Path(root)
     profile = load_profile(exercise_id)
     tuning = tuning or profile.tuning
     model = BodyModel(tuning.model_variant)
-    trials: list[PairedTrial] = []
+    loaded: list[PairedTrial] = []
     for subject in subjects:
-        trials.extend(uiprmd_trials(root, profile.id, subject, model))
+        loaded.extend(uiprmd_trials(root, profile.id, subject, model))
+    checks = {t.name: check_reference(root, t, model) for t in loaded}
+    trials = [t for t in loaded if not checks[t.name].failed]
+    if not trials:
+        raise ValueError(f"{profile.id}: the reference of every repetition failed its check: {sorted(checks)}")
     joints = list(profile.exercise.joints_of_interest)
     optimal = filter_tuning(tuning)
     classical = classical_tuning(trials, optimal)
     estimates = {"optimal": [run_filter(model, optimal, t) for t in trials]}
     estimates["classical"] = [run_filter(model, classical, t) for t in trials]
+    estimates["smoothed"] = [run_filter(model, optimal, t, smooth=True) for t in trials]
+    estimates["geometric"] = [baselines.geometric_series(model, t.centres) for t in trials]
     references = [{j: trial.reference_angle(j) for j in joints} for trial in trials]
 
-    per_method: dict[str, list[dict[str, tuple[float, float]]]] = {}
-    for method, runs in estimates.items():
-        per_method[method] = [
-            {j: _metrics(_angle(run, model, j), ref[j]) for j in joints} for run, ref in zip(runs, references, strict=True)
-        ]
+    series: dict[str, Series] = {
+        m: [{j: _angle(run, model, j) for j in joints} for run in runs] for m, runs in estimates.items()
+    }
+    series["one_euro"] = [{j: one_euro(g[j], t.times, **ONE_EURO_STANDARD) for j in joints} for g, t in zip(series["geometric"], trials, strict=True)]  # fmt: skip
     kinect_joints = [j for j in joints if j in KINECT_HINGES]
     own = [kinect_own_angles(t.kinect_angles, t.kinect_positions) if t.kinect_angles else {} for t in trials]
     if kinect_joints and any(own):
-        per_method["kinect"] = [
-            {j: _metrics(o[j], ref[j]) for j in kinect_joints if j in o} for o, ref in zip(own, references, strict=True)
-        ]
+        series["kinect"] = [{j: o[j] for j in kinect_joints if j in o} for o in own]
+    _on_common_frames(series, references, joints)
+    per_method = {m: _per_repetition(runs, references) for m, runs in series.items()}
+    sweep = _one_euro_sweep(series["geometric"], trials, references)
+    best = min(sweep, key=lambda row: (row["mean_rmsd_deg"] is None, row["mean_rmsd_deg"] or 0.0))
+    per_method["one_euro_best"] = _per_repetition(
+        _one_euro_runs(series["geometric"], trials, best["parameters"]), references
+    )
+
     names = [t.name for t in trials]
     summaries = {m: summarise(method_result(m, names, reps)) for m, reps in per_method.items()}
+    order = ("optimal", "smoothed", "classical", "kinect", "geometric", "one_euro", "one_euro_best")
     spm = spm_paired(estimates, references, model, joints, figures)
     result: dict[str, object] = {
         "exercise": profile.id,
@@ -124,11 +182,23 @@ def evaluate_uiprmd(
         "subjects": list(subjects),
         "tuning": {"method": tuning.provenance.method, "data": tuning.provenance.data},
         **summaries["optimal"],
-        "methods": {m: s for m, s in summaries.items() if m != "optimal"},
+        "methods": {m: summaries[m] for m in order if m in summaries and m != "optimal"},
+        "method_means": {
+            m: {"mean_rmsd_deg": summaries[m]["mean_rmsd_deg"], "mean_cc": summaries[m]["mean_cc"]}
+            for m in order
+            if m in summaries
+        },
+        "one_euro": {"standard": ONE_EURO_STANDARD, "best": best["parameters"], "sweep": sweep},
+        "excluded_repetitions": [t.name for t in loaded if checks[t.name].failed],
+        "reference_check": {name: check.as_dict() for name, check in checks.items()},
         "classical_sigma2": {k: float(f"{v:.4g}") for k, v in classical.sigma2_per_coordinate.items()},
         "alignment": {
-            t.name: {"offset_s": round(t.alignment.offset_s, 3), "correlation": round(t.alignment.correlation, 3),
-                     "rms_m": round(t.alignment.rms_m, 3), "overlap_frames": int(np.isfinite(t.reference_params[:, 0]).sum())}
+            t.name: {
+                "offset_s": round(t.alignment.offset_s, 3),
+                "correlation": round(t.alignment.correlation, 3),
+                "rms_m": round(t.alignment.rms_m, 3),
+                "overlap_frames": int(np.isfinite(t.reference_params[:, 0]).sum()),
+            }
             for t in trials
         },  # fmt: skip
         "spm": spm,
@@ -140,6 +210,26 @@ def evaluate_uiprmd(
         angles_figure(figures / f"{profile.id}_angles.png", trials[0], estimates, own[0], model, joints)
         lengths_figure(figures / f"{profile.id}_lengths.png", trials[0], estimates["optimal"][0], model)
     return result
+
+
+def _one_euro_runs(geometric: Series, trials: Sequence[PairedTrial], parameters: dict[str, float]) -> Series:
+    """The One-Euro filter of the geometric angles; NaN where the geometric ones were set NaN (common frames)."""
+    return [
+        {j: np.where(np.isfinite(g[j]), one_euro(g[j], t.times, **parameters), np.nan) for j in g}
+        for g, t in zip(geometric, trials, strict=True)
+    ]
+
+
+def _one_euro_sweep(geometric: Series, trials: Sequence[PairedTrial], references: Series) -> list[dict[str, object]]:
+    """Every ONE_EURO_SWEEP setting on the same frames: {"parameters", "mean_rmsd_deg", "mean_cc"}."""
+    rows = []
+    for parameters in ONE_EURO_SWEEP:
+        reps = _per_repetition(_one_euro_runs(geometric, trials, parameters), references)
+        summary = summarise(method_result("one_euro", [t.name for t in trials], reps))
+        rows.append(
+            {"parameters": parameters, "mean_rmsd_deg": summary["mean_rmsd_deg"], "mean_cc": summary["mean_cc"]}
+        )
+    return rows
 
 
 def _metrics(estimate: np.ndarray, reference: np.ndarray) -> tuple[float, float]:

@@ -75,7 +75,9 @@ class PairedTrial:
     """One UI-PRMD repetition: the Kinect recording, the Vicon reference on the Kinect clock, the alignment.
 
     reference_params: (n_kinect, n_params) the reference's parameters at the Kinect frames (NaN outside
-    the Vicon repetition); kinect_angles: the Kinect angles file next to the positions, if there is one.
+    the Vicon repetition); kinect_angles: the Kinect angles file next to the positions, if there is one;
+    vicon_centres: the (n_vicon, 15, 3) model-frame centres the reference was fitted to (for its check,
+    `kinescore.reference.quality`).
     """
 
     name: str
@@ -87,6 +89,7 @@ class PairedTrial:
     alignment: Alignment
     kinect_positions: Path
     kinect_angles: Path | None
+    vicon_centres: np.ndarray | None = None
 
     def reference_angle(self, name: str) -> np.ndarray:
         """(n_kinect,) a coordinate or derived angle of the reference at the Kinect frames; NaN for an angle
@@ -114,9 +117,7 @@ def uiprmd_repetitions(root: str | Path, movement: str, subject: int) -> list[st
     """Trial names (mMM_sSS_eEE) of the correct repetitions with both Kinect and Vicon positions under root."""
     root = Path(root)
     if not (root / KINECT_FOLDER).is_dir() or not (root / VICON_FOLDER).is_dir():
-        raise FileNotFoundError(
-            f"{root}: not a UI-PRMD root (needs '{KINECT_FOLDER}' and '{VICON_FOLDER}' folders)"
-        )
+        raise FileNotFoundError(f"{root}: not a UI-PRMD root (needs '{KINECT_FOLDER}' and '{VICON_FOLDER}' folders)")
     if not re.fullmatch(r"m\d\d", movement):
         raise ValueError(f"UI-PRMD movement must look like 'm01', got {movement!r}")
     pattern = re.compile(rf"({movement}_s{subject:02d}_e\d\d)_positions\.txt(\.gz)?")
@@ -154,7 +155,9 @@ def load_paired_trial(root: str | Path, name: str, model: BodyModel) -> PairedTr
         if good.sum() >= 2:
             params[inside, col] = np.interp(vicon_clock[inside], reference.times[good], reference.params[good, col])
     angles_path = _existing(root / "Segmented Movements" / "Kinect" / "Angles", f"{name}_angles")
-    return PairedTrial(name, times, centres, states, reference, params, alignment, kinect_path, angles_path)
+    return PairedTrial(
+        name, times, centres, states, reference, params, alignment, kinect_path, angles_path, vicon_centres
+    )
 
 
 def uiprmd_trials(root: str | Path, exercise_id: str, subject: int, model: BodyModel) -> list[PairedTrial]:
@@ -162,7 +165,9 @@ def uiprmd_trials(root: str | Path, exercise_id: str, subject: int, model: BodyM
     movement = uiprmd_movement(exercise_id)
     names = uiprmd_repetitions(root, movement, subject)
     if not names:
-        raise FileNotFoundError(f"{root}: no {movement} repetitions of subject {subject} with Kinect and Vicon positions")
+        raise FileNotFoundError(
+            f"{root}: no {movement} repetitions of subject {subject} with Kinect and Vicon positions"
+        )
     return [load_paired_trial(root, n, model) for n in names]
 
 
@@ -183,7 +188,9 @@ def measurement_noise_from_data(trials: Sequence[PairedTrial]) -> tuple[Measurem
     noise = MeasurementNoise(
         frame="model",
         variance={"x": float(var[0]), "y": float(var[1]), "z": float(var[2])},
-        per_joint={j: tuple(float(v) for v in distribution.per_joint_var_m2[i]) for i, j in enumerate(MODEL_JOINT_CENTRES)},
+        per_joint={
+            j: tuple(float(v) for v in distribution.per_joint_var_m2[i]) for i, j in enumerate(MODEL_JOINT_CENTRES)
+        },
         bias={"x": float(mean[0]), "y": float(mean[1]), "z": float(mean[2])},
     )
     return noise, distribution.as_dict()
