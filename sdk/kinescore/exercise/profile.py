@@ -343,6 +343,9 @@ class Provenance(_Strict):
     notes: str = ""
 
 
+_FILTER_DEFAULTS = FilterTuning.model_fields
+
+
 class TuningProfile(_Strict):
     """The filter's tuning for one exercise (tuning_profiles/<id>.json). Angles in degrees."""
 
@@ -355,6 +358,13 @@ class TuningProfile(_Strict):
     )
     joint_limits: dict[CoordinateName, tuple[float, float]] = Field(default={}, description="degrees")
     length_bounds_fraction: float = Field(default=0.2, gt=0, lt=1)
+    # What a physical model knows that the camera does not (docs/filter.md, "Real Kinect legs"); the
+    # names are the filter's own (FilterTuning), so the values pass through unchanged.
+    robust_joint_threshold: float = Field(default=_FILTER_DEFAULTS["robust_joint_threshold"].default, ge=0)
+    length_learning_s: float | None = Field(default=_FILTER_DEFAULTS["length_learning_s"].default, gt=0)
+    length_settled_sd_m: float = Field(default=_FILTER_DEFAULTS["length_settled_sd_m"].default, gt=0)
+    foot_contact: list[Literal["right", "left"]] = Field(default=[], description="feet planted during the exercise")
+    contact_sd_m: float = Field(default=_FILTER_DEFAULTS["contact_sd_m"].default, gt=0)
     provenance: Provenance
 
     @field_validator("model_variant")

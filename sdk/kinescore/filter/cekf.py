@@ -59,6 +59,16 @@ SPD_CHECK_EVERY = 30
 # (a third of a second at 30 Hz: a wrong branch does not last, and the check costs ~25 µs).
 BRANCH_CHECK_EVERY = 10
 MIN_EIGENVALUE = 1e-12
+# A leg counts as standing while its raw hip-knee-ankle angle is within this of straight. The UI-PRMD
+# Kinect reads standing knees at 4-44° (subject 2's sit-to-stand starts at 34-40°); chosen on subject 1
+# (deep squat / sit-to-stand mean RMSD 17.5 / 20.2° at 45°, 19.1 / 21.2° at 60°). A planted foot's
+# place follows its Kinect ankle over about CONTACT_FOLLOW_S while the leg stands.
+CONTACT_STRAIGHT_RAD = np.radians(45.0)
+# A Kinect ankle more than this above its foot's place is not believed for a planted foot (at the end of
+# a UI-PRMD squat the Kinect ankles are still 10-20 cm up while the raw knees read 30-44°).
+CONTACT_LIFT_M = 0.1
+CONTACT_FOLLOW_S = 0.2
+LEG_SIDES = ("Right", "Left")
 
 
 def nearest_positive_definite(covariance: np.ndarray) -> np.ndarray:
@@ -175,6 +185,23 @@ class ConstrainedEKF:
         self._worst_offset = 0.0
         self._offset_frames = 0
         self._updates = 0
+        # Lengths learnt since the last full start (t of that start), then held; feet anchored then.
+        self._lengths_settled = False
+        # (hip, knee, ankle) rows of both legs; which of them are planted, and where those feet stand
+        # (NaN until seen standing); since when both legs have been straight without a break.
+        self._legs = np.array(
+            [[MODEL_JOINT_CENTRES.index(f"{joint}{side}") for joint in ("Hip", "Knee", "Ankle")] for side in LEG_SIDES],
+            dtype=np.intp,
+        )
+        self._planted = np.array([side.lower() in self.tuning.foot_contact for side in LEG_SIDES])
+        self._contact_rows = self._legs[self._planted, 2].copy()
+        self._anchors = np.full((len(LEG_SIDES), 3), np.nan)
+        self._standing_since: float | None = None
+        # Joint centres whose own innovation may restart the filter (kernels.update), and the ankles
+        # measured at their foot's place in this frame (R = contact_sd_m² there).
+        self._monitored_all = np.ones(N_JOINT_CENTRES, dtype=np.bool_)
+        self._monitored = self._monitored_all
+        self._contact_now = np.zeros(N_JOINT_CENTRES, dtype=np.bool_)
         # (usable, inferred) joint centres of the last frame given to `step`, also when it returned None.
         self.measured: tuple[int, int] = (0, 0)
         self._all_tracked = np.full(N_JOINT_CENTRES, int(TrackingState.TRACKED), dtype=np.int8)
@@ -226,11 +253,14 @@ class ConstrainedEKF:
         return variances if usable.all() else variances.reshape(N_JOINT_CENTRES, 3)[usable].ravel()
 
     def _all_variances(self, inferred: np.ndarray) -> np.ndarray:
-        """(45,) R's diagonal over every centre, inferred ones inflated (the update picks the usable rows)."""
-        if not inferred.any():
+        """(45,) R's diagonal over every centre, inferred ones inflated, ankles measured at their foot's
+        place at contact_sd_m² (the update picks the usable rows)."""
+        if not inferred.any() and not self._contact_now.any():
             return self._variance
         factor = np.where(inferred, self.tuning.inferred_factor, 1.0)
-        return (self._variance.reshape(N_JOINT_CENTRES, 3) * factor[:, None]).ravel()
+        variances = self._variance.reshape(N_JOINT_CENTRES, 3) * factor[:, None]
+        variances[self._contact_now] = self.tuning.contact_sd_m**2
+        return variances.ravel()
 
     def measurement_jacobian(self, state: np.ndarray, usable: np.ndarray | None = None) -> np.ndarray:
         """H = ∂h/∂X (3m × n_state): the kinematic Jacobian in the θ and L columns, zero elsewhere."""
@@ -288,6 +318,11 @@ class ConstrainedEKF:
             x[3 * nc :] = lengths
         else:
             self._set_length_bounds(x[3 * nc :])
+            self._lengths_settled = False
+            self._anchors[:] = np.nan
+            self._standing_since = None
+            self._contact_now[:] = False
+            self._monitored = self._monitored_all
         if self.constrained:
             x = self.bounds.project(x).state
         self.x, self.P = x, p
@@ -377,6 +412,8 @@ class ConstrainedEKF:
         n_used = self.measured[0]
         if self._has_bias or n_used < N_JOINT_CENTRES:
             centres = np.where(usable[:, None], centres - self._bias, np.nan)
+        if self.tuning.length_learning_s is not None and self.t is not None:
+            centres, n_used = self._legs_on_the_floor(t, centres, usable, inferred, n_used)
 
         reason = None
         if self.t is None:
@@ -424,7 +461,8 @@ class ConstrainedEKF:
                 restart = jump or stuck or self._diverging >= tuning.divergence_frames
                 if restart and settled and n_used >= MIN_CENTRES_TO_INITIALISE:
                     frames = max(self._diverging, self._offset_frames)
-                    self._initialise(t, centres, keep_lengths=False)
+                    # Held lengths belong to this person: only a jump (a person swap) forgets them.
+                    self._initialise(t, centres, keep_lengths=self._lengths_settled and not jump)
                     self._record(t, 0.0, None, None)
                     reason = (
                         f"divergence: NIS {nis:.1f} above {tuning.nis_jump:g} (a jump: person swap or skeleton flip)"
@@ -440,6 +478,79 @@ class ConstrainedEKF:
         self.t = t
         self._record(t, dt, x_prior, p_prior)
         return self._output(t, active, nis, n_used, reason, predicted_only=n_used == 0)
+
+    def _legs_on_the_floor(
+        self, t: float, centres: np.ndarray, usable: np.ndarray, inferred: np.ndarray, n_used: int
+    ) -> tuple[np.ndarray, int]:
+        """Held lengths and planted feet, from the legs' own Kinect centres.
+
+        A leg is standing while its raw hip-knee-ankle angle is within CONTACT_STRAIGHT_RAD of straight
+        (all three centres tracked). Once both legs have stood for length_learning_s without a break,
+        the lengths are held (`_settle_lengths`): a person walking in, or starting mid-squat, does not
+        fix lengths learnt from a bent leg. A planted foot's place follows its Kinect ankle while that
+        leg is straight and that ankle is within CONTACT_LIFT_M of its height (an average over
+        ~CONTACT_FOLLOW_S: the person may shuffle between repetitions) and stays put otherwise; once
+        the lengths are held, the ankle of a planted leg that is bent, or whose Kinect ankle is raised
+        or missing, is measured at that place, with contact_sd_m, instead of where the Kinect puts it
+        (the Kinect ankle of a folded leg is where it is worst). A straight leg is measured as it comes:
+        near full extension the knee angle that the hip, the ankle and the lengths give is
+        ill-conditioned (a length 2 cm long reads a standing knee 30° bent), and there the Kinect knee
+        is good.
+        """
+        legs = self._legs
+        hip, knee, ankle = (centres[legs[:, k]] for k in range(3))
+        thigh, shank = hip - knee, ankle - knee
+        cosine = -np.einsum("ij,ij->i", thigh, shank) / (
+            np.linalg.norm(thigh, axis=1) * np.linalg.norm(shank, axis=1) + 1e-12
+        )
+        tracked = usable[legs].all(axis=1) & ~inferred[legs].any(axis=1)
+        straight = tracked & (cosine >= np.cos(CONTACT_STRAIGHT_RAD))  # NaN compares False
+        if straight.all():
+            self._standing_since = t if self._standing_since is None else self._standing_since
+            if not self._lengths_settled and t - self._standing_since >= self.tuning.length_learning_s:
+                self._settle_lengths()
+        else:
+            self._standing_since = None
+        if not self._contact_rows.size:
+            return centres, n_used
+        weight = min(1.0, (t - self.t) / CONTACT_FOLLOW_S)
+        # Height of each Kinect ankle above its foot's place (NaN where either is unknown).
+        lift = ankle[:, 1] - self._anchors[:, 1]
+        with np.errstate(invalid="ignore"):
+            grounded = lift <= CONTACT_LIFT_M  # not above the place (a first place taken mid-step is high)
+        raised = ~grounded  # above the place, or no Kinect ankle at all
+        for leg in np.flatnonzero(straight & self._planted):
+            if not np.isfinite(self._anchors[leg, 0]):
+                self._anchors[leg] = ankle[leg]
+            elif grounded[leg]:  # the foot may land at a new place, at the same height or lower
+                self._anchors[leg] += weight * (ankle[leg] - self._anchors[leg])
+        known = np.isfinite(self._anchors[:, 0])
+        anchored = self._planted & known & self._lengths_settled & (~straight | raised)
+        self._contact_now[:] = False
+        self._monitored = self._monitored_all
+        if not anchored.any():
+            return centres, n_used
+        rows = legs[anchored, 2]
+        self._contact_now[rows] = True
+        # The knee of an anchored leg does not restart the filter through the one-joint rules: the hip,
+        # the anchor and the held lengths fix it, and the Kinect knee of a folded leg is 20-50 cm off.
+        self._monitored = self._monitored_all.copy()
+        self._monitored[legs[anchored, 1]] = False
+        centres = centres.copy()
+        n_used += int((~usable[rows]).sum())
+        centres[rows] = self._anchors[anchored]
+        usable[rows] = True
+        inferred[rows] = False
+        return centres, n_used
+
+    def _settle_lengths(self) -> None:
+        """End of the length-learning window: the lengths are held from now on (their covariance
+        collapses and decouples), and planted feet may be measured at their places."""
+        block = slice(3 * self.n_coords, self.n_state)
+        self.P[block, :] = 0.0
+        self.P[:, block] = 0.0
+        self.P[block, block] = np.eye(self.n_lengths) * self.tuning.length_settled_sd_m**2
+        self._lengths_settled = True
 
     def _output(
         self,
@@ -514,6 +625,8 @@ class ConstrainedEKF:
             self._all_variances(inferred),
             self._pelvis_pairs,
             self.tuning.pelvis_error_correlation,
+            self.tuning.robust_joint_threshold,
+            self._monitored,
             self._work,
         )
         if status == kernels.UPDATE_NOT_POSITIVE_DEFINITE:

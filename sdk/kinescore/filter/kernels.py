@@ -132,6 +132,8 @@ def update(
     variances: np.ndarray,
     pelvis_pairs: np.ndarray,
     pelvis_correlation: float,
+    robust_threshold: float,
+    monitored: np.ndarray,
     out_p: np.ndarray,
 ) -> tuple[int, np.ndarray, float, float, float]:
     """The unconstrained measurement update with the usable joint centres.
@@ -142,8 +144,15 @@ def update(
     whose errors correlate with `pelvis_correlation`. With S = L Lᵀ and A = L⁻¹ J P⁻[observed, :]:
     X̃ = X⁻ + Aᵀ L⁻¹ v and P = P⁻ − AᵀA, written into `out_p`.
 
+    Robust per joint (`robust_threshold` d² > 0): a joint centre whose own normalised innovation
+    d² = Σ v²/S over its three axes exceeds the threshold has its R scaled by d²/threshold before S is
+    factorised, so that its weight in the update falls as it strays (a Cauchy-like M-estimator
+    weight: one joint centre far off moves the estimate by a bounded amount instead of dragging the
+    chain, and never triggers a restart by itself).
+
     Returns (status, X̃, vᵀS⁻¹v, the worst joint's own normalised innovation, the worst joint's
-    distance from its prediction in m).
+    distance from its prediction in m; both before any down-weighting, over the `monitored` (15,)
+    joint centres only).
     """
     size, n_obs = x.size, observed.size
     rows = np.empty(3 * usable.sum(), dtype=np.int64)
@@ -184,8 +193,14 @@ def update(
             r = 3 * c + axis
             normalised += rhs_v[r] * rhs_v[r] / s[r, r]
             squared += rhs_v[r] * rhs_v[r]
-        worst_joint = max(worst_joint, normalised)
-        worst_offset = max(worst_offset, np.sqrt(squared))
+        if monitored[rows[3 * c] // 3]:
+            worst_joint = max(worst_joint, normalised)
+            worst_offset = max(worst_offset, np.sqrt(squared))
+        if robust_threshold > 0.0 and normalised > robust_threshold:
+            inflate = normalised / robust_threshold - 1.0
+            for axis in range(3):
+                r = 3 * c + axis
+                s[r, r] += inflate * variances[rows[r]]
     try:
         chol = np.linalg.cholesky(s)
     except Exception:  # numba cannot bind the exception; LAPACK's only failure here is "not PD"

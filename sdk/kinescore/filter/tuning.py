@@ -108,6 +108,26 @@ class FilterTuning(BaseModel):
         "otherwise cost a one-frame fit every frame)",
     )
     max_dropout_s: float = Field(1.0, gt=0.0, description="a gap without measurements longer than this re-initialises")
+    robust_joint_threshold: float = Field(
+        0.0,
+        ge=0.0,
+        description="per-joint robust update: a joint centre whose own normalised innovation Σ v²/S (3 axes) "
+        "exceeds this has its R scaled by the excess (0 = off); a wrong Kinect knee then no longer drags the leg",
+    )
+    length_learning_s: float | None = Field(
+        None,
+        gt=0.0,
+        description="segment lengths are learnt for this long after a (re)start, then held (their covariance "
+        "collapses to length_settled_sd_m²): a Kinect leg folded in a squat can no longer stretch the shank",
+    )
+    length_settled_sd_m: float = Field(0.005, gt=0.0, description="SD (m) of a segment length once it is learnt")
+    foot_contact: tuple[str, ...] = Field(
+        (),
+        description="feet that stay on the floor during the exercise ('right', 'left'): once the lengths are "
+        "learnt, the ankle is measured at its standing place (the median Kinect ankle of the learning window) "
+        "with contact_sd_m, instead of where the Kinect puts it",
+    )
+    contact_sd_m: float = Field(0.01, gt=0.0, description="SD (m) of the foot-contact pseudo-measurement, per axis")
     projection: str = Field(
         "euclidean", description="constraint projection weight: 'euclidean' (W = I, eq. 5) or 'covariance' (W = P⁻¹)"
     )
@@ -141,6 +161,22 @@ class FilterTuning(BaseModel):
         if value is not None and len(value) != 15:
             raise ValueError(f"needs 15 rows (one per model joint centre), got {len(value)}")
         return value
+
+    @field_validator("foot_contact")
+    @classmethod
+    def _known_feet(cls, value: tuple[str, ...]) -> tuple[str, ...]:
+        unknown = sorted(set(value) - {"right", "left"})
+        if unknown:
+            raise ValueError(f"foot_contact takes 'right' and/or 'left', got {unknown}")
+        return tuple(dict.fromkeys(value))
+
+    @model_validator(mode="after")
+    def _contact_needs_lengths(self) -> FilterTuning:
+        if self.foot_contact and self.length_learning_s is None:
+            raise ValueError(
+                "foot_contact needs length_learning_s: the ankle's standing place is learnt with the lengths"
+            )
+        return self
 
     @field_validator("projection")
     @classmethod

@@ -54,6 +54,11 @@ def filter_tuning(tuning: TuningProfile) -> FilterTuning:
         bias_camera_xyz=tuple(float(v) for v in bias),
         inferred_factor=tuning.inferred_joint_factor,
         length_bound_fraction=tuning.length_bounds_fraction,
+        robust_joint_threshold=tuning.robust_joint_threshold,
+        length_learning_s=tuning.length_learning_s,
+        length_settled_sd_m=tuning.length_settled_sd_m,
+        foot_contact=tuple(tuning.foot_contact),
+        contact_sd_m=tuning.contact_sd_m,
         joint_limits={k: (math.radians(lo), math.radians(hi)) for k, (lo, hi) in tuning.joint_limits.items()},
     )
 
