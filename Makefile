@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 TEST_STAMP := $(VENV)/.installed-test
 
-.PHONY: demo test lint clean bench
+.PHONY: demo test test-clients lint clean bench
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -24,7 +24,13 @@ demo: $(STAMP)
 
 test: $(TEST_STAMP)
 	$(VENV)/bin/ruff check sdk tests bench examples
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -m "not clients"
+
+# Compiled example clients (the Rust one builds zenoh from crates.io: 10-30 min cold, cached in
+# ~/.cache/kinescore/rust-target). Not part of `make test`.
+test-clients: $(TEST_STAMP)
+	@echo "building and testing the compiled example clients (a cold Rust build takes 10-30 min)"
+	$(PY) -m pytest -v -m clients
 
 bench: $(STAMP)
 	$(VENV)/bin/kinescore bench speed --json

@@ -142,7 +142,9 @@ def start_client(command: list[str]) -> tuple[subprocess.Popen, threading.Event]
     return process, listening
 
 
-@pytest.mark.parametrize("client", ["python", "rust"])
+# The Rust client's cold build takes 10-30 min on this 2-core machine: it runs in `make test-clients`
+# (marker "clients"), not in `make test`.
+@pytest.mark.parametrize("client", ["python", pytest.param("rust", marks=pytest.mark.clients)])
 def test_example_client_prints_a_line_per_repetition(serve: Serve, squat_frames: list, client: str) -> None:
     sys.path.insert(0, str(REPO / "examples"))
     try:
