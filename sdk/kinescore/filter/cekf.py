@@ -13,7 +13,7 @@ loops are compiled (kinescore.filter.kernels); the dense F, Q, H and filterpy ar
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from math import isfinite
 
@@ -551,6 +551,9 @@ class ConstrainedEKF:
         self.P[:, block] = 0.0
         self.P[block, block] = np.eye(self.n_lengths) * self.tuning.length_settled_sd_m**2
         self._lengths_settled = True
+        if self.history:
+            # The smoother must start the next prediction from the covariance it really starts from.
+            self.history[-1] = replace(self.history[-1], p_post=self.P.copy())
 
     def _output(
         self,
