@@ -17,6 +17,10 @@ body, which a camera placement does as well, so the global bias is off unless as
 (`bias_m=PAPER_BIAS_M`). On top: segment lengths that wobble slowly, inferred joints (occluded
 behind the trunk, out of the field of view, or now and then for a hand or a foot) with larger
 noise, dropped frames, jittered timestamps and short left/right leg swaps.
+
+The "kinect" preset replaces the pooled variance by the error model measured on UI-PRMD Kinect/Vicon
+pairs (synth.kinect_model): per joint centre a session offset, a bias that grows with the pose (the
+legs fold in deep knee flexion, the ankles rise), and AR(1) jitter 3-5 times smaller than paper's at rest.
 """
 
 from __future__ import annotations
@@ -83,6 +87,8 @@ class NoiseConfig:
     timestamp_jitter_s: float = 0.0  # SD; kept below a third of the frame period
     swaps_per_min: float = 0.0  # left/right leg swaps
     swap_frames: tuple[int, int] = (2, 6)
+    # A measured, pose-dependent error model (synth.kinect_model) added on top, by calibration name; "" for none.
+    kinect_model: str = ""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -116,10 +122,17 @@ def _preset(name: str) -> NoiseConfig:
             inferred_per_min=4.0, inferred_duration_s=(0.3, 1.5), drop_rate=0.04, drop_run_mean=3.0,
             timestamp_jitter_s=0.004, swaps_per_min=4.0, swap_frames=(3, 10),
         )  # fmt: skip
+    if name == "kinect":
+        # The measured error model instead of the paper's pooled variance; the rest as in `paper` but for the
+        # length wobble (the measured jitter and offsets already hold what the segments do).
+        return NoiseConfig(
+            "kinect", shared_fraction=0.0, inferred_factor=3.0, occlusion=True, field_of_view=True, inferred_per_min=1.0,
+            drop_rate=0.01, timestamp_jitter_s=0.002, swaps_per_min=1.0, kinect_model="uiprmd_s01",
+        )  # fmt: skip
     raise ValueError(f"unknown noise preset {name!r}; known: {', '.join(NOISE_PRESETS)}")
 
 
-NOISE_PRESETS = ("none", "low", "paper", "harsh")
+NOISE_PRESETS = ("none", "low", "paper", "harsh", "kinect")
 
 
 def noise_config(noise: str | NoiseConfig, **overrides) -> NoiseConfig:
@@ -243,6 +256,11 @@ def apply_sensor_errors(
             extra_sd = sd * sqrt(config.inferred_factor**2 - 1.0)
             extra = ar1(rng_for("inferred_noise"), n, (N_KINECT_JOINTS, 3), extra_sd, dt, config.time_constant_s)
             positions += extra * inferred[..., None]
+
+    if config.kinect_model:
+        from kinescore.synth.kinect_model import kinect_errors
+
+        positions += kinect_errors(config.kinect_model, observed, dt, rng_for("kinect_model"))
 
     swapped = np.zeros(n, dtype=bool)
     if config.swaps_per_min > 0:

@@ -50,6 +50,7 @@ _STREAMS = {
     "swaps": 9,
     "drops": 10,
     "jitter": 11,
+    "kinect_model": 12,
 }
 
 
@@ -254,7 +255,7 @@ def synthesize(
     one RepSpec per repetition. sides: "both" / "left" / "right" / "alternate" (the exercise's
     default if None). style: e.g. "front" / "side" for arm_raise. start: "rest", "mid" (the
     recording opens at the peak of an uncounted half repetition) or "walk_in" (the subject walks in
-    from the side first). noise: a preset name ("none", "low", "paper", "harsh") or a NoiseConfig.
+    from the side first). noise: a preset name ("none", "low", "paper", "harsh", "kinect") or a NoiseConfig.
     """
     script = exercise_script(exercise)
     config = noise_config(noise)
