@@ -329,15 +329,16 @@ def error_at(model: dict[str, JointErrorModel], pose_deg: dict[str, float]) -> t
 
     pose_deg: a value per pose variable (e.g. {"knee_r": 120.0}; missing ones are at rest). The mean
     is the offset at rest plus the pose-dependent bias; the variance is the per-repetition offset's
-    plus the jitter's at that pose. A filter that does not model the mean sees mean² + variance.
+    (robust SD) plus the still-frame jitter's plus the residual's growth at that pose (as the preset). A filter that does not model the mean sees mean² + variance.
     """
     mean, var = np.empty((len(model), 3)), np.empty((len(model), 3))
     for i, joint in enumerate(MODEL_JOINT_CENTRES):
         m = model[joint]
         value = np.array([pose_deg.get(m.pose_variable, 0.0)])
         mean[i] = m.offset_mean_m + m.bias_at(value)[0]
-        jitter = pose_bias(value, m.knots_deg, m.noise_sd_by_knot_m)[0]
-        var[i] = m.offset_sd_m**2 + jitter**2
+        by_knot = pose_bias(value, m.knots_deg, m.noise_sd_by_knot_m)[0]
+        extra2 = np.maximum(by_knot**2 - m.noise_sd_by_knot_m[0] ** 2, 0.0)
+        var[i] = m.offset_robust_sd_m**2 + m.jitter_sd_m**2 + extra2
     return mean, var
 
 
