@@ -8,9 +8,9 @@ import pytest
 
 from kinescore.cli import main
 from kinescore.exercise import ProfileError, builtin_ids, load_profile
+from kinescore.exercise.derived import ALL_DERIVED
 from kinescore.exercise.profile import PENDING_TUNING, Q_GROUPS, SIDES_OF_MODE
 from kinescore.model import COORDINATE_NAMES
-from kinescore.model.derived import DERIVED_ANGLES
 from kinescore.resources import exercises_dir, tuning_profiles_dir
 
 BUILT_IN = [
@@ -23,6 +23,12 @@ BUILT_IN = [
     "arm_raise",
     "sit_to_stand",
     "hurdle_step",
+    "inline_lunge",
+    "side_lunge",
+    "straight_leg_raise",
+    "shoulder_extension",
+    "shoulder_rotation",
+    "shoulder_scaption",
 ]
 
 
@@ -38,16 +44,22 @@ def test_built_in_profile_loads_and_is_consistent(profile_id):
     exercise, tuning = profile.exercise, profile.tuning
     assert profile.id == exercise.id == tuning.id == profile_id
     assert len(exercise.description.split()) > 25  # written out for therapists
-    assert exercise.coordinates_used() <= set(COORDINATE_NAMES) | set(DERIVED_ANGLES)
+    assert exercise.coordinates_used() <= set(COORDINATE_NAMES) | set(ALL_DERIVED)
     for side in SIDES_OF_MODE[exercise.sides]:
         assert exercise.signal_target_deg(side) > 0
     # Each built-in tuning says how it was made: untuned defaults, or tuned (on scripted sessions until
     # the exercise is tuned on motion capture).
     provenance = tuning.provenance
-    assert provenance.notes.startswith(PENDING_TUNING) or (
-        provenance.method.startswith("optimal") and "scripted sessions" in provenance.data
+    tuned_on_uiprmd = provenance.method.startswith("optimal") and provenance.data.startswith("UI-PRMD")
+    assert (
+        provenance.notes.startswith(PENDING_TUNING)
+        or (provenance.method.startswith("optimal") and "scripted sessions" in provenance.data)
+        or (tuned_on_uiprmd and "subject 1," in provenance.data)  # tuned on s01 only: s02 evaluates
     )
-    assert tuning.r.variance.model_dump() == {"x": 0.0019, "y": 0.0050, "z": 0.0009}
+    if tuned_on_uiprmd:  # R from the Kinect - Vicon pairs
+        assert min(tuning.r.variance.model_dump().values()) > 0
+    else:
+        assert tuning.r.variance.model_dump() == {"x": 0.0019, "y": 0.0050, "z": 0.0009}
     assert set(tuning.q_sigma2.by_coordinate()) <= set(COORDINATE_NAMES)
 
 
@@ -185,3 +197,23 @@ def test_cli_list_show_validate(tmp_path, capsys):
     assert main(["profiles", "validate", str(bad)]) == 2
     err = capsys.readouterr().err
     assert "bad.yaml:2: sides:" in err and "Traceback" not in err
+
+
+def test_forearm_elevation_is_the_angle_of_the_forearm_to_the_trunk_on_either_shoulder_branch():
+    """90/90 position (arm abducted 90°, elbow 90°): the forearm points forward, up or down with the rotation,
+    and the other Euler branch of the same arm gives the same angle."""
+    import math
+
+    from kinescore.exercise.derived import all_derived_angles
+
+    def forearm(f, a, r, h=math.pi / 2, e=0.0):
+        angles = {"arm_flex_r": f, "arm_add_r": a, "arm_rot_r": r, "elbow_flex_r": h, "clavicle_elev_r": e}
+        return math.degrees(all_derived_angles(angles, ("forearm_elevation_r",))["forearm_elevation_r"])
+
+    assert forearm(0.0, 0.0, 0.0) == pytest.approx(90.0)  # arm hanging, forearm forward
+    assert forearm(0.0, 0.0, 0.0, h=0.0) == pytest.approx(0.0)  # straight arm hanging: forearm down
+    for rotation_deg in (-60.0, 0.0, 45.0):
+        r = math.radians(rotation_deg)
+        value = forearm(0.0, -math.pi / 2, r)
+        assert value == pytest.approx(90.0 - rotation_deg, abs=1e-6)
+        assert forearm(math.pi, math.pi + math.pi / 2, r + math.pi) == pytest.approx(value, abs=1e-6)

@@ -34,9 +34,9 @@ from pydantic import (
     model_validator,
 )
 
+from kinescore.exercise.derived import ALL_DERIVED, EXERCISE_DERIVED
 from kinescore.filter.tuning import DEFAULT_SIGMA2, PAPER_R_CAMERA_XYZ, SIGMA2_GROUPS, FilterTuning
 from kinescore.model import ANGLE_NAMES, COORDINATE_NAMES, DEFAULT_VARIANT, MODEL_VARIANTS
-from kinescore.model.derived import DERIVED_ANGLES
 from kinescore.resources import exercises_dir, tuning_profiles_dir
 from kinescore.sensors.mapping import MODEL_JOINT_CENTRES
 
@@ -95,8 +95,9 @@ def suggest(name: str, choices: Iterable[str]) -> str:
 
 def _check_coordinate(name: str) -> str:
     """A coordinate of the model, or an angle derived from them (kinescore.model.derived)."""
-    if name not in ANGLE_NAMES:
-        raise ValueError(f"'{name}' is not a coordinate of the model{suggest(name, ANGLE_NAMES)}")
+    if name not in ANGLE_NAMES and name not in EXERCISE_DERIVED:
+        known = (*ANGLE_NAMES, *EXERCISE_DERIVED)
+        raise ValueError(f"'{name}' is not a coordinate of the model{suggest(name, known)}")
     return name
 
 
@@ -378,7 +379,7 @@ class TuningProfile(_Strict):
     @classmethod
     def _ordered_limits(cls, limits: dict[str, tuple[float, float]]) -> dict[str, tuple[float, float]]:
         for name, (lower, upper) in limits.items():
-            if name in DERIVED_ANGLES:
+            if name in ALL_DERIVED:
                 raise ValueError(f"{name} is a derived angle: limit the coordinates it comes from instead")
             if not lower < upper:
                 raise ValueError(f"{name}: lower limit {lower} must be below the upper limit {upper}")
@@ -388,7 +389,7 @@ class TuningProfile(_Strict):
         """The coordinates of the model variant this tuning is for, and the angles derived from them."""
         extensions = set(MODEL_VARIANTS[self.model_variant])
         own = tuple(c for c in COORDINATE_NAMES if c not in _LUMBAR_EXTENSIONS or c in extensions)
-        derived = tuple(d for d, (sources, _) in DERIVED_ANGLES.items() if set(sources) <= set(own))
+        derived = tuple(d for d, (sources, _) in ALL_DERIVED.items() if set(sources) <= set(own))
         return own + derived
 
 

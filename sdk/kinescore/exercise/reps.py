@@ -44,6 +44,7 @@ from statistics import median
 import numpy as np
 from scipy.signal import savgol_filter
 
+from kinescore.exercise.derived import ALL_DERIVED, all_derived_angles
 from kinescore.exercise.events import Event, HoldAchieved, RepCompleted, RepStarted, SetCompleted, Side
 from kinescore.exercise.profile import SIDES_OF_MODE, Exercise, Profile
 from kinescore.exercise.scoring import (
@@ -53,7 +54,6 @@ from kinescore.exercise.scoring import (
     score_repetition,
 )
 from kinescore.exercise.signal import Signal
-from kinescore.model.derived import DERIVED_ANGLES, derived_angles
 
 DETECTION_WINDOW = 0.2  # s, centred moving average of the signal before thresholds
 SETTLE_TIME = 0.28  # s after the end crossing to find the lowest point
@@ -67,6 +67,7 @@ REST_BAND_FRACTION = 0.1  # the signal counts as still when it stays within this
 REST_BAND_FLOOR_FACTOR = 2.5  # ... or within this many noise floors, whichever is larger
 OPENING_REST_TIME = 0.2  # s of stillness at the very start of a stream that count as rest
 OPENING_MAX_TRAVEL = 0.1  # m of horizontal pelvis travel allowed over that opening (walking covers more)
+FIRST_MOVEMENT_TOLERANCE_FACTOR = 2.0  # a first movement's floor may be this many rest tolerances off rest
 PELVIS_HORIZONTAL = ("pelvis_tx", "pelvis_tz")  # model frame: X forward, Y up, Z right
 
 
@@ -125,6 +126,7 @@ class _SideDetector:
         self.refractory_until = -math.inf
         self.last_end = -1
         self.opening = True  # the stream's first samples may still be taken for rest
+        self.floor: deque[tuple[float, float]] = deque()  # (t, s), increasing s: the running minimum
 
     @property
     def active(self) -> bool:
@@ -224,8 +226,31 @@ class _SideDetector:
             if self.baseline is None or slightly_lower or believable_after_quiet:
                 self.baseline = still
         if self.baseline is None:
-            return  # not seen at rest yet: nothing counts
+            self._first_movement(k, t, s)
+            return
         if s > self.baseline + self.start_level and t >= self.refractory_until and not self._peer_active():
+            self._begin(k, t, s)
+
+    def _first_movement(self, k: int, t: float, s: float) -> None:
+        """Not seen still at rest yet: a clear rise from the lowest level of the last seconds starts the first
+        repetition, that level taken for rest (a person who starts moving at once, or never stands still
+        between repetitions). A stream opening mid-movement falls first, and its floor follows it down, so
+        the movement it opens on is not counted; a floor far from the usual rest is not believed."""
+        floor = self.floor
+        while floor and floor[0][0] < t - MAX_WALKBACK:
+            floor.popleft()
+        while floor and floor[-1][1] >= s:
+            floor.pop()
+        floor.append((t, s))
+        lowest = floor[0][1]
+        if (
+            s > lowest + self.start_level
+            and abs(lowest - self.rest_level) <= FIRST_MOVEMENT_TOLERANCE_FACTOR * self.rest_tolerance
+            and t >= self.refractory_until
+            and not self._peer_active()
+            and self._peer_at_rest()
+        ):
+            self.baseline = lowest
             self._begin(k, t, s)
 
     def _begin(self, k: int, t: float, s: float) -> None:
@@ -365,7 +390,7 @@ class RepetitionDetector:
     def __init__(self, profile: Profile | Exercise):
         self.exercise: Exercise = profile.exercise if isinstance(profile, Profile) else profile
         self.coordinates: tuple[str, ...] = tuple(sorted(self.exercise.coordinates_used()))
-        self._derived_needed = tuple(c for c in self.coordinates if c in DERIVED_ANGLES)
+        self._derived_needed = tuple(c for c in self.coordinates if c in ALL_DERIVED)
         self.sides = [_SideDetector(self, side, self.exercise) for side in SIDES_OF_MODE[self.exercise.sides]]
         if self.exercise.sides == "alternating":
             self.sides[0].peer, self.sides[1].peer = self.sides[1], self.sides[0]
@@ -487,7 +512,9 @@ class RepetitionDetector:
         values = None
         if valid:
             if self._derived_needed and not all(name in angles for name in self._derived_needed):
-                angles = {**angles, **derived_angles(angles)}  # e.g. shoulder elevation from the arm's angles
+                # e.g. shoulder elevation from the arm's angles
+                missing_derived = tuple(n for n in self._derived_needed if n not in angles)
+                angles = {**angles, **all_derived_angles(angles, missing_derived)}
             missing = [c for c in self.coordinates if c not in angles]
             if missing:
                 raise ValueError(f"angles at t={t:.6g} s lack {missing}, needed by exercise '{self.exercise.id}'")

@@ -4,8 +4,9 @@ UI-PRMD: every correct repetition of one subject and movement found under a data
 shipped layout, `Segmented Movements/{Kinect,Vicon}/Positions/mMM_sSS_eEE_positions.txt[.gz]`) is a
 trial: the Kinect recording is what the filter sees, the reference is the whole-trial kinematic
 optimisation of the same model on the Vicon markers (`kinescore.reference.angles`), moved onto the
-Kinect clock with the offset of `align_repetitions` (kinect_t = vicon_t + offset) and linearly
-interpolated at the Kinect frames; Kinect frames outside the Vicon repetition get NaN (they are left
+Kinect clock with the offset and the Kinect time scale of `align_repetitions` (the Kinect frames are
+re-timed onto the Vicon's time base: some UI-PRMD Kinect files hold far fewer frames than 30 Hz over
+the repetition; kinect_t = vicon_t + offset) and linearly interpolated at the Kinect frames; Kinect frames outside the Vicon repetition get NaN (they are left
 out of the cost and the metrics). The same alignments give R from data (the paper's Fig. 3); both
 use the marker-based centres with the model-consistent SpineBase (`reference.angles`).
 
@@ -39,9 +40,18 @@ from kinescore.tuning.optimal import TuningTrial, angle_columns
 UIPRMD_MOVEMENTS: dict[str, str] = {
     "deep_squat": "m01",
     "hurdle_step": "m02",
+    "inline_lunge": "m03",
+    "side_lunge": "m04",
     "sit_to_stand": "m05",
+    "straight_leg_raise": "m06",
     "shoulder_abduction": "m07",
+    "shoulder_extension": "m08",
+    "shoulder_rotation": "m09",
+    "shoulder_scaption": "m10",
 }
+# How much longer a UI-PRMD Kinect repetition may really have lasted than its frames at 30 Hz say
+# (reference.align_repetitions): subject 1's shoulder movements hold 1.4-2.1x too few frames.
+KINECT_TIME_SCALES = (0.7, 2.5)
 KINECT_FOLDER = Path("Segmented Movements") / "Kinect" / "Positions"
 VICON_FOLDER = Path("Segmented Movements") / "Vicon" / "Positions"
 
@@ -146,7 +156,9 @@ def load_paired_trial(root: str | Path, name: str, model: BodyModel) -> PairedTr
     kinect_rate = float(recording.rate_hz or 30.0)
     vicon_centres, vicon_rate = vicon_reference_centres(str(vicon_path))
     reference = reference_angles(model, vicon_centres, vicon_rate)
-    alignment = align_repetitions(centres, vicon_centres, kinect_rate, vicon_rate)
+    alignment = align_repetitions(centres, vicon_centres, kinect_rate, vicon_rate, time_scales=KINECT_TIME_SCALES)
+    # The Kinect's frames on the Vicon's time base: the filter then steps with the real frame interval.
+    times = times[0] + alignment.kinect_time_scale * (times - times[0])
     vicon_clock = (times - times[0]) - alignment.offset_s
     inside = (vicon_clock >= reference.times[0]) & (vicon_clock <= reference.times[-1])
     params = np.full((times.size, reference.params.shape[1]), np.nan)
@@ -154,6 +166,9 @@ def load_paired_trial(root: str | Path, name: str, model: BodyModel) -> PairedTr
         good = np.isfinite(reference.params[:, col])
         if good.sum() >= 2:
             params[inside, col] = np.interp(vicon_clock[inside], reference.times[good], reference.params[good, col])
+    # The reference's shoulders on the anatomical Euler branch, as the filter reports them (a fit's
+    # branch follows its own warm start; both branches are the same arm).
+    params = model.anatomical_shoulders(params)
     angles_path = _existing(root / "Segmented Movements" / "Kinect" / "Angles", f"{name}_angles")
     return PairedTrial(
         name, times, centres, states, reference, params, alignment, kinect_path, angles_path, vicon_centres

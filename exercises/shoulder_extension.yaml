@@ -1,0 +1,46 @@
+# UI-PRMD m08 (Vakanski et al. 2018): standing shoulder extension.
+id: shoulder_extension
+name: Shoulder extension
+description: >-
+  Stand facing the camera, arms along the body, elbow straight. Move one arm straight backwards as far
+  as is comfortable, then bring it back; then the other arm (or all repetitions of one arm first: each
+  side is counted on its own). We watch how far the arm goes back, and whether the trunk leans forward
+  or the elbow bends to help.
+sides: alternating
+joints_of_interest: [shoulder_elevation_r, shoulder_elevation_l, arm_flex_r, arm_flex_l, elbow_flex_r, elbow_flex_l]
+# The arm's elevation (angle from the trunk's downward axis) is what moves; it is the same whichever way the
+# arm goes, so an arm taken back a little sideways still counts (UI-PRMD s01-s02, Vicon: 40-45°).
+target_rom:
+  shoulder_elevation_r: 45
+  shoulder_elevation_l: 45
+tempo: 3.0
+reps: 5                # per side
+partial_fraction: 0.6
+repetition:
+  signals:
+    left: {coordinates: [shoulder_elevation_l]}
+    right: {coordinates: [shoulder_elevation_r]}
+  start: {fraction: 0.3}
+  end: {fraction: 0.15}
+  min_duration: 0.8
+  refractory: 0.3
+  rest_level_deg: 15    # hanging arms, as shoulder_abduction
+compensations:
+  - name: trunk_forward_lean
+    description: the trunk bends forward to take the arm further back
+    coordinate: lumbar_extension
+    direction: negative
+    threshold_deg: 10
+    penalty: 10
+  - name: elbow_bend_right
+    description: the right elbow bends
+    coordinate: elbow_flex_r
+    direction: positive
+    threshold_deg: 30
+    penalty: 5
+  - name: elbow_bend_left
+    description: the left elbow bends
+    coordinate: elbow_flex_l
+    direction: positive
+    threshold_deg: 30
+    penalty: 5

@@ -1,0 +1,50 @@
+# UI-PRMD m09 (Vakanski et al. 2018): standing shoulder internal-external rotation.
+id: shoulder_rotation
+name: Shoulder internal-external rotation
+description: >-
+  Stand facing the camera, one arm raised out to the side to shoulder height, elbow bent at a right
+  angle with the forearm pointing up. Keeping the upper arm still, turn the forearm forward and down,
+  then back up; then the other arm (or all repetitions of one arm first: each side is counted on its
+  own). We watch how far the forearm turns, whether the upper arm stays at shoulder height, and whether
+  the trunk leans.
+sides: alternating
+joints_of_interest: [forearm_elevation_r, forearm_elevation_l, arm_rot_r, arm_rot_l, shoulder_elevation_r,
+  shoulder_elevation_l, elbow_flex_r, elbow_flex_l]
+# The forearm's direction against the trunk (kinescore.exercise.derived): with the upper arm abducted 90°
+# the humerus rotation is what turns it, and unlike arm_rot it has no Euler singularity there
+# (UI-PRMD s01-s02, Vicon: forearm from ~155° (up) to ~85° (forward), 60-80° of motion).
+target_rom:
+  forearm_elevation_r: 70
+  forearm_elevation_l: 70
+tempo: 3.0
+reps: 5                # per side
+partial_fraction: 0.6
+repetition:
+  signals:
+    # Turning the forearm forward and down lowers its elevation from the upright start.
+    left: {coordinates: [-forearm_elevation_l], target_deg: 70}
+    right: {coordinates: [-forearm_elevation_r], target_deg: 70}
+  start: {fraction: 0.3}
+  end: {fraction: 0.15}
+  min_duration: 0.8
+  refractory: 0.3
+  rest_level_deg: -150  # forearm pointing up (the signal is minus its elevation)
+  rest_tolerance_deg: 40
+compensations:
+  - name: upper_arm_drop_right
+    description: the right upper arm drops from shoulder height
+    coordinate: shoulder_elevation_r
+    direction: negative
+    threshold_deg: 20
+    penalty: 5
+  - name: upper_arm_drop_left
+    description: the left upper arm drops from shoulder height
+    coordinate: shoulder_elevation_l
+    direction: negative
+    threshold_deg: 20
+    penalty: 5
+  - name: trunk_side_lean
+    description: the trunk leans to one side
+    coordinate: lumbar_bending
+    threshold_deg: 10
+    penalty: 5

@@ -1,0 +1,40 @@
+# UI-PRMD m04 (Vakanski et al. 2018): side lunge.
+id: side_lunge
+name: Side lunge
+description: >-
+  Stand facing the camera, feet together. Step out to one side and bend that knee, keeping the other
+  leg straight, then push back to standing; then the other side (or all repetitions of one side first:
+  each side is counted on its own). We watch how deep the lunging knee and hip bend, whether both sides
+  do alike, and whether the trunk leans forward or sideways.
+sides: alternating
+joints_of_interest: [knee_angle_r, knee_angle_l, hip_flexion_r, hip_flexion_l, hip_adduction_r, hip_adduction_l]
+target_rom:
+  knee_angle_r: 80
+  knee_angle_l: 80
+  hip_flexion_r: 80
+  hip_flexion_l: 80
+tempo: 3.0
+reps: 5                # per side
+partial_fraction: 0.6
+repetition:
+  signals:
+    # The lunging knee bends more than the other (UI-PRMD s01-s02, Vicon: 80-115° against 25-50°): their
+    # difference tells the side, and a squat (both knees alike) is not a lunge of either side.
+    right: {coordinates: [knee_angle_r, -knee_angle_l], combine: sum, target_deg: 50}
+    left: {coordinates: [knee_angle_l, -knee_angle_r], combine: sum, target_deg: 50}
+  start: {fraction: 0.3}
+  end: {fraction: 0.15}
+  min_duration: 0.8
+  refractory: 0.3
+compensations:
+  - name: trunk_forward_lean
+    description: the trunk bends forward
+    coordinate: lumbar_extension
+    direction: negative
+    threshold_deg: 20
+    penalty: 10
+  - name: trunk_side_lean
+    description: the trunk leans to one side
+    coordinate: lumbar_bending
+    threshold_deg: 15
+    penalty: 5

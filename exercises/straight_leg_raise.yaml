@@ -1,0 +1,49 @@
+# UI-PRMD m06 (Vakanski et al. 2018): standing active straight leg raise.
+id: straight_leg_raise
+name: Standing straight leg raise
+description: >-
+  Stand facing the camera. Raise one leg forward with the knee straight as high as is comfortable, then
+  lower it; then the other leg (or all repetitions of one leg first: each side is counted on its own).
+  We watch how high the leg rises, whether the knee stays straight, and whether the trunk leans back or
+  the pelvis tilts.
+sides: alternating
+joints_of_interest: [hip_flexion_r, hip_flexion_l, knee_angle_r, knee_angle_l]
+target_rom:
+  hip_flexion_r: 70
+  hip_flexion_l: 70
+tempo: 3.0
+reps: 5                # per side
+partial_fraction: 0.6
+repetition:
+  signals:
+    # The thigh's elevation in the room, as for the hurdle step (hip flexion + pelvis tilt).
+    left: {coordinates: [hip_flexion_l, pelvis_tilt], combine: sum, target_deg: 70}
+    right: {coordinates: [hip_flexion_r, pelvis_tilt], combine: sum, target_deg: 70}
+  start: {fraction: 0.3}
+  end: {fraction: 0.15}
+  min_duration: 0.8
+  refractory: 0.3
+compensations:
+  - name: knee_bend_right
+    description: the right knee bends instead of staying straight
+    coordinate: knee_angle_r
+    direction: positive
+    threshold_deg: 20
+    penalty: 10
+  - name: knee_bend_left
+    description: the left knee bends instead of staying straight
+    coordinate: knee_angle_l
+    direction: positive
+    threshold_deg: 20
+    penalty: 10
+  - name: trunk_back_lean
+    description: the trunk leans back
+    coordinate: lumbar_extension
+    direction: positive
+    threshold_deg: 10
+    penalty: 5
+  - name: pelvis_drop
+    description: the pelvis drops or tilts sideways
+    coordinate: pelvis_list
+    threshold_deg: 10
+    penalty: 5
