@@ -17,7 +17,7 @@ COMMANDS: dict[str, str] = {
     "demo": "kinescore.transport.demo",
     "convert": "kinescore.sensors.cli",
     "filter": "kinescore.filter.cli",
-    "bench": "kinescore.transport.bench",  # the filter's bench command, plus `latency`
+    "bench": "kinescore.bench.real",  # the filter's bench command, plus `latency` and `real`
     "profiles": "kinescore.exercise.cli",
     "analyze": "kinescore.session.cli",
     "report": "kinescore.session.cli",
