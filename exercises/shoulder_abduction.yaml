@@ -19,7 +19,9 @@ reps: 10
 partial_fraction: 0.6
 repetition:
   signals:
-    both: {coordinates: [shoulder_elevation_r, shoulder_elevation_l], combine: mean}
+    # The higher arm: a raise of one arm (UI-PRMD m07 raises the right one) is then seen at its full height,
+    # where the mean of both arms saw half of it and called it partial; a raise of both reads the same.
+    both: {coordinates: [shoulder_elevation_r, shoulder_elevation_l], combine: max}
     left: {coordinates: [shoulder_elevation_l]}
     right: {coordinates: [shoulder_elevation_r]}
   start: {fraction: 0.3}

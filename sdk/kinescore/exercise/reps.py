@@ -85,6 +85,7 @@ class _Rep:
     trough: float = math.inf
     trough_at: int = -1
     settle_until: float = math.inf
+    provisional: bool = False  # begun from a floor, no rest seen: a partial one is not believed
 
 
 class _SideDetector:
@@ -249,9 +250,12 @@ class _SideDetector:
             and t >= self.refractory_until
             and not self._peer_active()
             and self._peer_at_rest()
+            and self.owner.pelvis_travel(floor[0][0], t) <= OPENING_MAX_TRAVEL  # not walking in
         ):
             self.baseline = lowest
             self._begin(k, t, s)
+            assert self.rep is not None
+            self.rep.provisional = True
 
     def _begin(self, k: int, t: float, s: float) -> None:
         assert self.baseline is not None
@@ -272,7 +276,8 @@ class _SideDetector:
     def _announce_if_due(self, t: float, rep: _Rep | None = None) -> None:
         rep = rep or self.rep
         assert rep is not None
-        if not rep.announced and t - rep.t_start >= self.min_duration:
+        provisional = rep.provisional and self.baseline is not None and rep.peak < self.baseline + self.partial_level
+        if not rep.announced and not provisional and t - rep.t_start >= self.min_duration:
             rep.announced = True
             rep.index = self.owner.next_index()
             self.owner.emit(RepStarted(t=self.owner.now, index=rep.index, side=self.side, t_start=rep.t_start))
@@ -320,6 +325,12 @@ class _SideDetector:
         t_end = owner.time(end)
         self.last_end = end
         self.refractory_until = t_end + self.refractory
+        if rep.provisional and (interrupted or rep.peak < self.baseline + self.partial_level):
+            # No rest was seen and the movement did not reach the target: a drift or a fidget, not a
+            # repetition; its floor was not rest either.
+            self.baseline = None
+            self.floor.clear()
+            return
         if t_end - rep.t_start < self.min_duration:
             return  # a twitch, not a repetition
         self._announce_if_due(t_end, rep)
@@ -564,11 +575,12 @@ class RepetitionDetector:
         """Keep the pelvis position while an opening rest may still be judged (see the module docstring)."""
         if not all(name in angles for name in PELVIS_HORIZONTAL):
             return
-        if self._opening_pelvis and t - self._opening_pelvis[0][0] > OPENING_REST_TIME + DETECTION_WINDOW:
-            return
         x, z = (float(angles[name]) for name in PELVIS_HORIZONTAL)
         if math.isfinite(x) and math.isfinite(z):
             self._opening_pelvis.append((t, x, z))
+        # kept over the last seconds: a first movement without rest is judged on them too
+        while self._opening_pelvis and self._opening_pelvis[0][0] < t - MAX_WALKBACK - DETECTION_WINDOW:
+            self._opening_pelvis.pop(0)
 
     def _append(self, t: float, values: np.ndarray) -> None:
         self._times.append(t)
