@@ -195,6 +195,7 @@ def evaluate_uiprmd(
         "alignment": {
             t.name: {
                 "offset_s": round(t.alignment.offset_s, 3),
+                "kinect_time_scale": round(t.alignment.kinect_time_scale, 3),
                 "correlation": round(t.alignment.correlation, 3),
                 "rms_m": round(t.alignment.rms_m, 3),
                 "overlap_frames": int(np.isfinite(t.reference_params[:, 0]).sum()),

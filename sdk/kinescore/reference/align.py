@@ -67,9 +67,7 @@ def time_normalise(points: np.ndarray, n_samples: int = 101) -> np.ndarray:
     """(n, ...) one repetition -> (n_samples, ...) at 0..100 % of its duration (cubic spline)."""
     points = np.asarray(points, dtype=float)
     u = np.linspace(0.0, 1.0, points.shape[0])
-    return make_interp_spline(u, points, k=3 if points.shape[0] >= 4 else 1, axis=0)(
-        np.linspace(0.0, 1.0, n_samples)
-    )
+    return make_interp_spline(u, points, k=3 if points.shape[0] >= 4 else 1, axis=0)(np.linspace(0.0, 1.0, n_samples))
 
 
 def alignment_signals(points: np.ndarray) -> np.ndarray:
@@ -118,8 +116,11 @@ def rigid_register(moving: np.ndarray, fixed: np.ndarray) -> tuple[np.ndarray, n
 class Alignment:
     """Result of `align_repetitions`.
 
-    offset_s: time of the Vicon start on the Kinect clock (kinect_t = vicon_t + offset_s).
+    offset_s: time of the Vicon start on the Kinect clock (kinect_t = vicon_t + offset_s), the Kinect
+    clock being its nominal one stretched by kinect_time_scale (kinect_t = scale · frame / nominal rate).
     kinect, vicon: the overlapping parts at `rate_hz`, sample k of one matching sample k of the other.
+    kinect_time_scale: how much longer the Kinect recording really lasted than its frame count at the
+    nominal rate says (1 unless `align_repetitions` was asked to search it).
     correlation: pooled Pearson correlation at the best offset; rms_m: joint-centre RMS residual
     over the overlap after rigid registration (rotation, translation) of Kinect onto Vicon.
     """
@@ -132,6 +133,7 @@ class Alignment:
     rms_m: float
     rotation: np.ndarray
     translation: np.ndarray
+    kinect_time_scale: float = 1.0
 
     def kinect_registered(self) -> np.ndarray:
         """The overlapping Kinect joint centres after the rigid registration onto Vicon."""
@@ -163,15 +165,37 @@ def align_repetitions(
     vicon_rate_hz: float = 100.0,
     rate_hz: float = DEFAULT_COMMON_RATE_HZ,
     min_overlap: float = DEFAULT_MIN_OVERLAP,
+    time_scales: tuple[float, float] | None = None,
 ) -> Alignment:
-    """Align two joint-centre series of one repetition, both (n, 15, 3) in the model frame."""
+    """Align two joint-centre series of one repetition, both (n, 15, 3) in the model frame.
+
+    `time_scales` (lowest, highest): also search how much longer the Kinect recording really lasted
+    than its frame count at `kinect_rate_hz` says (coarse grid, then refined to 0.01). UI-PRMD's
+    subject-1 Kinect recordings of the shoulder movements hold 1.4-2.1 times fewer frames than 30 Hz
+    over the Vicon's duration (dropped frames; the pooled correlation rises from ~0.98 to ~0.995
+    with the scale), subject 2's match within 4 %.
+    """
     kinect = _check_series(kinect, "Kinect joint centres")
     vicon = _check_series(vicon, "Vicon joint centres")
     if kinect.shape[1:] != vicon.shape[1:]:
         raise AlignmentError(f"Kinect joints {kinect.shape[1:]} and Vicon joints {vicon.shape[1:]} differ")
-    k = resample(kinect, kinect_rate_hz, rate_hz)
     v = resample(vicon, vicon_rate_hz, rate_hz)
-    lag, correlation = best_lag(alignment_signals(k), alignment_signals(v), min_overlap)
+    v_signals = alignment_signals(v)
+
+    def attempt(scale: float) -> tuple[float, int, float, np.ndarray]:
+        k = resample(kinect, kinect_rate_hz / scale, rate_hz)
+        lag, correlation = best_lag(alignment_signals(k), v_signals, min_overlap)
+        return correlation, lag, scale, k
+
+    if time_scales is None:
+        best = attempt(1.0)
+    else:
+        lowest, highest = time_scales
+        coarse = [attempt(s) for s in np.arange(lowest, highest + 1e-9, 0.05)]
+        centre = max(coarse, key=lambda a: a[0])[2]
+        fine = np.arange(max(lowest, centre - 0.05), min(highest, centre + 0.05) + 1e-9, 0.01)
+        best = max([attempt(s) for s in fine] + coarse, key=lambda a: a[0])
+    correlation, lag, scale, k = best
     start_v = max(0, -lag)
     stop_v = min(v.shape[0], k.shape[0] - lag)
     k_part, v_part = k[start_v + lag : stop_v + lag], v[start_v:stop_v]
@@ -185,4 +209,5 @@ def align_repetitions(
         rms_m=rms,
         rotation=rotation,
         translation=translation,
+        kinect_time_scale=float(scale),
     )

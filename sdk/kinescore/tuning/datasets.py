@@ -50,8 +50,10 @@ UIPRMD_MOVEMENTS: dict[str, str] = {
     "shoulder_scaption": "m10",
 }
 # How much longer a UI-PRMD Kinect repetition may really have lasted than its frames at 30 Hz say
-# (reference.align_repetitions): subject 1's shoulder movements hold 1.4-2.1x too few frames.
-KINECT_TIME_SCALES = (0.7, 2.5)
+# (reference.align_repetitions): subject 1's shoulder movements hold 1.4-2.1x too few frames. Never
+# shorter: a Kinect v2 delivers at most 30 frames a second (searched down to 0.7, the squats chose
+# 0.90-0.98, fitting the folded Kinect legs rather than the clock, and read 3° worse).
+KINECT_TIME_SCALES = (1.0, 2.5)
 KINECT_FOLDER = Path("Segmented Movements") / "Kinect" / "Positions"
 VICON_FOLDER = Path("Segmented Movements") / "Vicon" / "Positions"
 
