@@ -19,9 +19,10 @@ reps: 10
 partial_fraction: 0.6
 repetition:
   signals:
-    # The higher arm: a raise of one arm (UI-PRMD m07 raises the right one) is then seen at its full height,
-    # where the mean of both arms saw half of it and called it partial; a raise of both reads the same.
-    both: {coordinates: [shoulder_elevation_r, shoulder_elevation_l], combine: max}
+    # The mean of both arms. The higher arm (combine: max) would see a one-arm raise (UI-PRMD m07) at its
+    # full height, but the max of two noisy arms at rest rises too: 10 s of standing still then counted a
+    # partial raise (tests/test_session_scripted.py, paper noise, seed 7); one-arm raises need sides.
+    both: {coordinates: [shoulder_elevation_r, shoulder_elevation_l], combine: mean}
     left: {coordinates: [shoulder_elevation_l]}
     right: {coordinates: [shoulder_elevation_r]}
   start: {fraction: 0.3}
