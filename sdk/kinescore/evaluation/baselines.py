@@ -1,6 +1,6 @@
 """The methods `kinescore evaluate` compares with the CEKF: its RTS-smoothed run, geometric angles, One-Euro.
 
-- `run_filter(..., smooth=True)`: the CEKF with keep_history, then `kinescore.filter.smoother.smooth_outputs`
+- `run_filter(..., smooth=True)`: `kinescore.filter.run.filter_measurements(..., smooth=True)`, the CEKF's RTS smoother
   (each re-initialisation starts a new smoothed segment), on the same stacked measurements as the CEKF.
 - `geometric_series`: per frame, `kinescore.model.geometric.geometric_parameters` of the raw Kinect
   joint centres (no fit, no filter): the model's own angle definitions, so it gives every coordinate of
@@ -17,9 +17,8 @@ from __future__ import annotations
 import numpy as np
 from OneEuroFilter import OneEuroFilter
 
-from kinescore.filter import ConstrainedEKF, FilterTuning
+from kinescore.filter import FilterTuning
 from kinescore.filter.run import filter_measurements
-from kinescore.filter.smoother import smooth_outputs
 from kinescore.model import BodyModel
 from kinescore.model.geometric import geometric_parameters
 
@@ -41,20 +40,7 @@ def run_filter(
     smooth: bool = False,
 ) -> np.ndarray:
     """(n, n_params) the CEKF's (or with `smooth`, the RTS smoother's) parameters per frame; NaN before it starts."""
-    if not smooth:
-        return filter_measurements(model, tuning, times, centres, states)
-    cekf = ConstrainedEKF(model, tuning, keep_history=True)
-    frames, outputs = [], []
-    for k, (t, frame_centres, frame_states) in enumerate(zip(times, centres, states, strict=True)):
-        out = cekf.step(t, frame_centres, frame_states)
-        if out is not None:
-            frames.append(k)
-            outputs.append(out)
-    params = np.full((len(times), model.n_params), np.nan)
-    if outputs:
-        smoothed = smooth_outputs(outputs, cekf.history, model.n_coords, model.n_lengths)
-        params[frames] = np.stack([o.params for o in smoothed])
-    return params
+    return filter_measurements(model, tuning, times, centres, states, smooth=smooth)
 
 
 def geometric_series(model: BodyModel, centres: np.ndarray) -> np.ndarray:

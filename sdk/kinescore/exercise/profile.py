@@ -366,6 +366,9 @@ class TuningProfile(_Strict):
     length_settled_sd_m: float = Field(default=_FILTER_DEFAULTS["length_settled_sd_m"].default, gt=0)
     foot_contact: list[Literal["right", "left"]] = Field(default=[], description="feet planted during the exercise")
     contact_sd_m: float = Field(default=_FILTER_DEFAULTS["contact_sd_m"].default, gt=0)
+    shoulder: Literal["euler", "exp"] = Field(
+        default=_FILTER_DEFAULTS["shoulder"].default, description="the filter's shoulder chart (docs/filter.md)"
+    )
     provenance: Provenance
 
     @field_validator("model_variant")

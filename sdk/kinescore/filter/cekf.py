@@ -146,6 +146,10 @@ class ConstrainedEKF:
     ) -> None:
         self.model = model
         self.tuning = tuning or FilterTuning()
+        # The model the filter's state lives on: the caller's, or one with exponential-coordinate shoulders
+        # (kinescore.model.shoulder); outputs are always in the caller's model's coordinates.
+        self.kin = model if model.shoulder == self.tuning.shoulder else BodyModel(model.variant, self.tuning.shoulder)
+        self._reported: np.ndarray | None = None  # the last output's parameters (the shoulders' branch)
         self.height_m = height_m
         self.constrained = constrained
         self.keep_history = keep_history
@@ -164,8 +168,9 @@ class ConstrainedEKF:
             -1, 2
         )
         names = set(model.coordinate_names)
+        euler_triples = [t for t in BALL_JOINTS if not (self.kin.shoulder == "exp" and t[0].startswith("arm_flex"))]
         self._ball_joints = np.array(
-            [[model.index(n) for n in triple] for triple in BALL_JOINTS if set(triple) <= names], dtype=np.intp
+            [[model.index(n) for n in triple] for triple in euler_triples if set(triple) <= names], dtype=np.intp
         ).reshape(-1, 3)
         self.bounds = self._coordinate_bounds()
         self._euclidean = self.tuning.projection == "euclidean"
@@ -264,14 +269,14 @@ class ConstrainedEKF:
 
     def measurement_jacobian(self, state: np.ndarray, usable: np.ndarray | None = None) -> np.ndarray:
         """H = ∂h/∂X (3m × n_state): the kinematic Jacobian in the θ and L columns, zero elsewhere."""
-        kin = self.model.kinematics(state[self.param_columns])
+        kin = self.kin.kinematics(state[self.param_columns])
         jac = kin.jacobian if usable is None else kin.jacobian[self._rows[usable].ravel()]
         h = np.zeros((jac.shape[0], self.n_state))
         h[:, self.param_columns] = jac
         return h
 
     def measurement_function(self, state: np.ndarray, usable: np.ndarray | None = None) -> np.ndarray:
-        positions = self.model.kinematics(state[self.param_columns]).positions
+        positions = self.kin.kinematics(state[self.param_columns]).positions
         return (positions if usable is None else positions[usable]).ravel()
 
     # --- state -------------------------------------------------------------------------------
@@ -337,11 +342,11 @@ class ConstrainedEKF:
         and as (185°, -190°, 50°)); the geometric start sometimes lands on the far one and the filter
         then stays there. The fit from the neutral pose is kept unless it fits clearly worse.
         """
-        geometric = fit_frame(self.model, centres, height_m=self.height_m, lengths=lengths)
-        start = self.model.neutral(self.height_m or DEFAULT_HEIGHT_M)
+        geometric = fit_frame(self.kin, centres, height_m=self.height_m, lengths=lengths)
+        start = self.kin.neutral(self.height_m or DEFAULT_HEIGHT_M)
         if np.isfinite(centres[0]).all():
             start[:3] = centres[0]  # the SpineBase is the pelvis position
-        neutral = fit_frame(self.model, centres, height_m=self.height_m, start=start, lengths=lengths)
+        neutral = fit_frame(self.kin, centres, height_m=self.height_m, start=start, lengths=lengths)
         return neutral if neutral.rms_m <= 1.1 * geometric.rms_m + 0.002 else geometric
 
     def _prefer_anatomical_branches(self) -> bool:
@@ -565,10 +570,13 @@ class ConstrainedEKF:
         predicted_only: bool,
     ) -> FilterOutput:
         nc = self.n_coords
+        params, velocities = self.params, self.x[nc : 2 * nc].copy()
+        if self.kin is not self.model:
+            params, velocities = self._report(params, velocities)
         return FilterOutput(
             t,
-            self.params,
-            self.x[nc : 2 * nc].copy(),
+            params,
+            velocities,
             active,
             nis,
             n_used,
@@ -576,6 +584,33 @@ class ConstrainedEKF:
             reason,
             predicted_only=predicted_only,
         )
+
+    def _report(self, params: np.ndarray, velocities: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        params, velocities = self.report_state(params, velocities, self._reported)
+        self._reported = params
+        return params, velocities
+
+    def report_state(
+        self, params: np.ndarray, velocities: np.ndarray, previous: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Parameters and velocities of the filter's state in the caller's model's coordinates: the
+        shoulders' Z-X-Y angles on the branch nearest `previous` (kinescore.model.shoulder), their rates
+        by a 1 ms step along the velocity. The identity when the filter's model is the caller's."""
+        if self.kin is self.model:
+            return params, velocities
+        reported = self.kin.reported(params, previous)
+        step = 1e-3
+        ahead = params.copy()
+        ahead[: self.n_coords] += step * velocities
+        rates = (self.kin.reported(ahead, reported)[: self.n_coords] - reported[: self.n_coords]) / step
+        return reported, rates
+
+    def smoothed(self, outputs: list[FilterOutput]) -> list[FilterOutput]:
+        """`outputs` (this filter's, run with keep_history) RTS-smoothed, in the caller's coordinates."""
+        from kinescore.filter.smoother import smooth_outputs
+
+        report = None if self.kin is self.model else self.report_state
+        return smooth_outputs(outputs, self.history, self.n_coords, self.n_lengths, report)
 
     def _record(self, t: float, dt: float, x_prior: np.ndarray | None, p_prior: np.ndarray | None) -> None:
         if self.keep_history:
@@ -616,7 +651,7 @@ class ConstrainedEKF:
         exactly symmetric). No inverse is formed; A costs one GEMM instead of a solve with 3n+nL columns.
         """
         cols, p = self.param_columns, self.P
-        kin = self.model.kinematics(self.x[cols])
+        kin = self.kin.kinematics(self.x[cols])
         status, x_new, nis_sum, self._worst_joint, self._worst_offset = kernels.update(
             self.x,
             p,

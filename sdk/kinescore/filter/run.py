@@ -15,7 +15,6 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from kinescore.filter.cekf import ConstrainedEKF, FilterOutput, FrameOrderError
-from kinescore.filter.smoother import smooth_outputs
 from kinescore.filter.tuning import FilterTuning
 from kinescore.model import BodyModel
 from kinescore.sensors import Frame
@@ -53,7 +52,7 @@ def filter_frames(
             else:
                 run.outputs.append(out)
         if smooth:
-            run.outputs = smooth_outputs(run.outputs, cekf.history, model.n_coords, model.n_lengths)
+            run.outputs = cekf.smoothed(run.outputs)
     return run
 
 
@@ -66,13 +65,18 @@ def filter_measurements(
     *,
     height_m: float | None = None,
     constrained: bool = True,
+    smooth: bool = False,
 ) -> np.ndarray:
-    """(n, n_params) the CEKF's parameters at each of n stacked frames (times (n,), centres (n, 15, 3) model
-    frame, states (n, 15)); NaN rows before the filter initialises."""
-    cekf = ConstrainedEKF(model, tuning, height_m=height_m, constrained=constrained)
+    """(n, n_params) the CEKF's (with `smooth`, the RTS smoother's) parameters at each of n stacked frames
+    (times (n,), centres (n, 15, 3) model frame, states (n, 15)); NaN rows before the filter initialises."""
+    cekf = ConstrainedEKF(model, tuning, height_m=height_m, constrained=constrained, keep_history=smooth)
     params = np.full((len(times), model.n_params), np.nan)
+    frames, outputs = [], []
     for k, (t, frame_centres, frame_states) in enumerate(zip(times, centres, states, strict=True)):
         out = cekf.step(t, frame_centres, frame_states)
         if out is not None:
-            params[k] = out.params
+            frames.append(k)
+            outputs.append(out)
+    if outputs:
+        params[frames] = np.stack([o.params for o in (cekf.smoothed(outputs) if smooth else outputs)])
     return params

@@ -10,6 +10,7 @@ because the RTS combination of two feasible estimates with different gains can l
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
@@ -47,14 +48,26 @@ def rts_smooth(history: list[StepRecord], n_coords: int, n_lengths: int) -> np.n
 
 
 def smooth_outputs(
-    outputs: list[FilterOutput], history: list[StepRecord], n_coords: int, n_lengths: int
+    outputs: list[FilterOutput],
+    history: list[StepRecord],
+    n_coords: int,
+    n_lengths: int,
+    report: Callable[[np.ndarray, np.ndarray, np.ndarray | None], tuple[np.ndarray, np.ndarray]] | None = None,
 ) -> list[FilterOutput]:
-    """The filter's outputs with params and velocities replaced by their smoothed values."""
+    """The filter's outputs with params and velocities replaced by their smoothed values.
+
+    `report(params, velocities, previous params)`: the state's coordinates -> the reported ones (the
+    filter's `report_state`, for a filter whose shoulders are exponential coordinates), frame by frame.
+    """
     if len(outputs) != len(history):
         raise ValueError(f"{len(outputs)} outputs but {len(history)} history records: run the filter with keep_history")
     states = rts_smooth(history, n_coords, n_lengths)
     columns = np.concatenate([np.arange(n_coords), 3 * n_coords + np.arange(n_lengths)])
-    return [
-        replace(out, params=state[columns], velocities=state[n_coords : 2 * n_coords].copy())
-        for out, state in zip(outputs, states, strict=True)
-    ]
+    smoothed, previous = [], None
+    for out, state in zip(outputs, states, strict=True):
+        params, velocities = state[columns], state[n_coords : 2 * n_coords].copy()
+        if report is not None:
+            params, velocities = report(params, velocities, previous)
+            previous = params
+        smoothed.append(replace(out, params=params, velocities=velocities))
+    return smoothed

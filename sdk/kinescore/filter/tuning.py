@@ -128,6 +128,11 @@ class FilterTuning(BaseModel):
         "with contact_sd_m, instead of where the Kinect puts it",
     )
     contact_sd_m: float = Field(0.01, gt=0.0, description="SD (m) of the foot-contact pseudo-measurement, per axis")
+    shoulder: str = Field(
+        "euler",
+        description="the filter's shoulder parameters: 'euler' (the Z-X-Y angles, singular at ±90° adduction) or "
+        "'exp' (exponential coordinates, no singularity in the range of motion; reported as the Z-X-Y angles)",
+    )
     projection: str = Field(
         "euclidean", description="constraint projection weight: 'euclidean' (W = I, eq. 5) or 'covariance' (W = P⁻¹)"
     )
@@ -177,6 +182,13 @@ class FilterTuning(BaseModel):
                 "foot_contact needs length_learning_s: the ankle's standing place is learnt with the lengths"
             )
         return self
+
+    @field_validator("shoulder")
+    @classmethod
+    def _known_shoulder(cls, value: str) -> str:
+        if value not in ("euler", "exp"):
+            raise ValueError(f"shoulder must be 'euler' or 'exp', got {value!r}")
+        return value
 
     @field_validator("projection")
     @classmethod

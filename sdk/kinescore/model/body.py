@@ -9,6 +9,11 @@ Jacobian columns of a shared length are summed.
 
 Parameters are ordered [coordinates (n_coords), lengths (n_lengths)]; positions are (15, 3) in the
 model's world frame (kinescore.sensors.mapping).
+
+`BodyModel(shoulder="exp")` is the filter's model: each shoulder is one Pinocchio spherical joint whose
+three parameters are exponential coordinates (kinescore.model.shoulder), not the Z-X-Y angles, so
+that the shoulder has no singularity in its range of motion; `reported(params)` gives the OpenSim
+angles. The parameter vector keeps its size, order and names.
 """
 
 from __future__ import annotations
@@ -34,7 +39,18 @@ from kinescore.model.coordinates import (
     THETA_ALIASES,
     Coordinate,
 )
+from kinescore.model.shoulder import (
+    configuration,
+    euler_from_rotation,
+    parameter_jacobian,
+    report,
+    rotation_from_euler,
+    vector_from_rotation,
+)
 from kinescore.sensors.mapping import MODEL_JOINT_CENTRES
+
+SHOULDER_CHARTS = ("euler", "exp")
+ARM_TRIPLE = ("arm_flex", "arm_add", "arm_rot")
 
 
 @njit(cache=True)
@@ -89,10 +105,13 @@ class Kinematics:
 class BodyModel:
     """The kinematic model (about 1.5 ms to build). Not thread-safe: one Pinocchio Data and scratch buffers."""
 
-    def __init__(self, variant: str = DEFAULT_VARIANT) -> None:
+    def __init__(self, variant: str = DEFAULT_VARIANT, shoulder: str = "euler") -> None:
         if variant not in MODEL_VARIANTS:
             raise ValueError(f"unknown model variant {variant!r}; known: {', '.join(MODEL_VARIANTS)}")
+        if shoulder not in SHOULDER_CHARTS:
+            raise ValueError(f"unknown shoulder chart {shoulder!r}; known: {', '.join(SHOULDER_CHARTS)}")
         self.variant = variant
+        self.shoulder = shoulder
         extensions = {c.name: c for c in LUMBAR_EXTENSIONS}
         self.coordinates: tuple[Coordinate, ...] = (
             PELVIS_POSITION + PAPER_COORDINATES + tuple(extensions[n] for n in MODEL_VARIANTS[variant])
@@ -138,8 +157,12 @@ class BodyModel:
     # --- construction ----------------------------------------------------------------------
     def _build(self) -> None:
         model = pin.Model()
-        model.name = f"kinescore_{self.variant}"
-        source: list[int] = []  # parameter index of each Pinocchio joint, in joint order
+        model.name = f"kinescore_{self.variant}" + ("" if self.shoulder == "euler" else f"_{self.shoulder}")
+        # Parameter of each Pinocchio velocity column, in order; a spherical shoulder's three columns
+        # (local angular velocity x, y, z) get temporary columns after the parameters, mapped to the
+        # parameters by the exponential map's Jacobian in `kinematics`.
+        source: list[int] = []
+        spherical: list[tuple[int, tuple[int, int, int], np.ndarray, int]] = []
         frames: dict[str, int] = {}
         identity = pin.SE3.Identity()
         n_c = self.n_coords
@@ -158,13 +181,23 @@ class BodyModel:
         def length(parent: int, axis: np.ndarray, name: str, segment: str) -> int:
             return joint(parent, "P", axis, name, n_c + self._length_index[segment])
 
+        def ball(parent: int, suffix: str) -> int:
+            """The shoulder as one spherical joint (exponential coordinates of the Z-X-Y triple's axes)."""
+            jid = model.addJoint(parent, pin.JointModelSpherical(), identity, f"shoulder_{suffix}")
+            params = tuple(self._index[f"{name}_{suffix}"] for name in ARM_TRIPLE)
+            signs = np.array([_axis(COORDINATES_BY_NAME[f"{name}_{suffix}"].axis).sum() for name in ARM_TRIPLE])
+            temporary = self.n_params + 3 * len(spherical)
+            source.extend(range(temporary, temporary + 3))
+            spherical.append((jid, params, signs, temporary))
+            return jid
+
         def centre(jid: int, name: str) -> None:
             frames[name] = model.addFrame(pin.Frame(name, jid, identity, pin.FrameType.OP_FRAME))
 
         def limb(
             root: int,
             suffix: str,
-            ball: tuple[str, str, str],
+            ball_names: tuple[str, str, str],
             upper: str,
             middle: str,
             hinge: str,
@@ -173,8 +206,11 @@ class BodyModel:
         ) -> None:
             """A Z-X-Y ball joint, a hanging segment to the middle centre, a hinge, a segment to the end centre."""
             j = root
-            for name in ball:
-                j = coord(j, f"{name}_{suffix}")
+            if ball_names == ARM_TRIPLE and self.shoulder == "exp":
+                j = ball(j, suffix)
+            else:
+                for name in ball_names:
+                    j = coord(j, f"{name}_{suffix}")
             j = length(j, -_AXES["Y"], f"{upper}_length_{suffix}", f"{upper}_{suffix}")
             centre(j, middle)
             j = coord(j, f"{hinge}_{suffix}")
@@ -230,9 +266,34 @@ class BodyModel:
         self.pin_model = model
         self.pin_data = model.createData()
         self.pin_source = np.array(source, dtype=np.intp)
-        # d q_pin / d params: 0/1, with two ones in the columns of shared lengths.
+        # The 1-DoF joints: their configuration index and parameter (q = params there).
+        single = [j for j in range(1, model.njoints) if model.joints[j].nq == 1]
+        self._single_q = np.array([model.joints[j].idx_q for j in single], dtype=np.intp)
+        self._single_v = np.array([model.joints[j].idx_v for j in single], dtype=np.intp)
+        self._single_param = self.pin_source[self._single_v]
+        self._spherical = [(model.joints[jid].idx_q, np.array(p, dtype=np.intp), sg, t) for jid, p, sg, t in spherical]
+        # The same as arrays, for the compiled kernels of kinescore.model.shoulder.
+        self._ball_q = np.array([b[0] for b in self._spherical], dtype=np.intp)
+        self._ball_params = np.array([b[1] for b in self._spherical], dtype=np.intp).reshape(-1, 3)
+        self._ball_signs = np.array([b[2] for b in self._spherical], dtype=float).reshape(-1, 3)
+        self._ball_columns = np.array([b[3] for b in self._spherical], dtype=np.intp)
+        self._n_columns = self.n_params + 3 * len(spherical)
+        # Limits over all parameters (the shoulders' branch choice of `reported`), and "no previous report".
+        self._lower_all = np.concatenate([self.lower, np.full(self.n_lengths, -np.inf)])
+        self._upper_all = np.concatenate([self.upper, np.full(self.n_lengths, np.inf)])
+        self._no_previous = np.full(self.n_params, np.nan)
+        # Every shoulder's Euler triple (parameter indices) and axis signs, in either chart.
+        self._arm_triples = [
+            (
+                np.array([self._index[f"{n}_{side}"] for n in ARM_TRIPLE], dtype=np.intp),
+                np.array([_axis(COORDINATES_BY_NAME[f"{n}_{side}"].axis).sum() for n in ARM_TRIPLE]),
+            )
+            for side in ("r", "l")
+        ]
+        # d q_pin / d params: 0/1, with two ones in the columns of shared lengths (Euler shoulders).
         self._pin_to_params = np.zeros((model.nv, self.n_params))
-        self._pin_to_params[np.arange(model.nv), self.pin_source] = 1.0
+        if not spherical:
+            self._pin_to_params[np.arange(model.nv), self.pin_source] = 1.0
         self.frame_ids = [frames[n] for n in MODEL_JOINT_CENTRES]
         # Joint-support masks for the vectorised kinematics below: which Pinocchio joints move each
         # joint centre, and which of those are prismatic (positions are sums of prismatic steps,
@@ -241,20 +302,74 @@ class BodyModel:
         for k, f in enumerate(self.frame_ids):
             for jid in model.supports[model.frames[f].parentJoint]:
                 if jid > 0:
-                    support[k, model.joints[jid].idx_v] = 1.0
-        prismatic = np.array([model.joints[j].shortname().startswith("JointModelP") for j in range(1, model.njoints)])
+                    first = model.joints[jid].idx_v
+                    support[k, first : first + model.joints[jid].nv] = 1.0
+        prismatic = np.zeros(model.nv, dtype=np.bool_)  # by velocity column
+        for j in range(1, model.njoints):
+            if model.joints[j].shortname().startswith("JointModelP"):
+                prismatic[model.joints[j].idx_v] = True
         self._support = support.astype(np.bool_)
         self._prismatic = prismatic
 
     # --- kinematics ------------------------------------------------------------------------
     def pin_configuration(self, params: np.ndarray) -> np.ndarray:
-        return np.asarray(params, dtype=float)[self.pin_source]
+        params = np.asarray(params, dtype=float)
+        if not self._spherical:
+            return params[self.pin_source]
+        return configuration(
+            params,
+            self.pin_model.nq,
+            self._single_q,
+            self._single_param,
+            self._ball_q,
+            self._ball_params,
+            self._ball_signs,
+        )
 
     def positions(self, params: np.ndarray) -> np.ndarray:
         """Forward kinematics: (15, 3) joint centres in the world frame (Pinocchio frame placements)."""
         model, data = self.pin_model, self.pin_data
         pin.framesForwardKinematics(model, data, self.pin_configuration(params))
         return np.array([data.oMf[f].translation for f in self.frame_ids])
+
+    # --- the shoulder's charts ----------------------------------------------------------------
+    def reported(self, params: np.ndarray, previous: np.ndarray | None = None) -> np.ndarray:
+        """`params` with the shoulders as OpenSim Z-X-Y angles (a copy; the identity for Euler shoulders).
+
+        `previous`: the last reported parameters, for the branch nearest them (kinescore.model.shoulder).
+        """
+        params = np.asarray(params, dtype=float)
+        if not self._spherical:
+            return params.copy()
+        last = self._no_previous if previous is None else np.asarray(previous, dtype=float)
+        return report(params, last, self._ball_params, self._ball_signs, self._lower_all, self._upper_all)
+
+    def anatomical_shoulders(self, series: np.ndarray) -> np.ndarray:
+        """(n, n_params) reported parameters (Z-X-Y shoulders) with every shoulder triple moved onto its
+        anatomical Euler branch (kinescore.model.shoulder), as the filter reports them: the same
+        orientation, so that two estimates compare angle by angle whichever branch each was on."""
+        series = np.array(series, dtype=float)
+        for triple, signs in self._arm_triples:
+            lower, upper = self.lower[triple], self.upper[triple]
+            previous = np.full(3, np.nan)
+            for row in series:
+                angles = row[triple]
+                if not np.isfinite(angles).all():
+                    continue
+                previous = euler_from_rotation(rotation_from_euler(angles, signs), previous, lower, upper, signs)
+                row[triple] = previous
+        return series
+
+    def from_reported(self, params: np.ndarray) -> np.ndarray:
+        """The inverse of `reported`: OpenSim shoulder angles -> this model's parameters (NaN stays NaN)."""
+        params = np.array(params, dtype=float)
+        for _, triple, signs, _ in self._spherical:
+            angles = params[triple]
+            if not np.isfinite(angles).all():
+                continue
+            phi = vector_from_rotation(rotation_from_euler(angles, signs))
+            params[triple] = (signs[0] * phi[2], signs[1] * phi[0], signs[2] * phi[1])
+        return params
 
     def kinematics(self, params: np.ndarray) -> Kinematics:
         """Joint centres and their (45, n_params) Jacobian with respect to coordinates and lengths.
@@ -266,6 +381,21 @@ class BodyModel:
         """
         q = self.pin_configuration(params)
         jac = pin.computeJointJacobians(self.pin_model, self.pin_data, q)  # (6, nv), world frame
-        return Kinematics(
-            *_centres_and_jacobian(jac, q, self._support, self._prismatic, self.pin_source, self.n_params)
+        if not self._spherical:
+            return Kinematics(
+                *_centres_and_jacobian(jac, q, self._support, self._prismatic, self.pin_source, self.n_params)
+            )
+        steps = np.zeros(self.pin_model.nv)  # the prismatic steps, by velocity column
+        steps[self._single_v] = q[self._single_q]
+        positions, columns = _centres_and_jacobian(
+            jac, steps, self._support, self._prismatic, self.pin_source, self._n_columns
         )
+        jacobian = parameter_jacobian(
+            columns,
+            np.asarray(params, dtype=float),
+            self.n_params,
+            self._ball_params,
+            self._ball_signs,
+            self._ball_columns,
+        )
+        return Kinematics(positions, jacobian)

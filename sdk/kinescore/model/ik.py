@@ -46,7 +46,7 @@ def parameter_bounds(
 
 def initial_guess(model: BodyModel, centres: np.ndarray, height_m: float | None = None) -> np.ndarray:
     """The geometric solution with NaN (missing centres) replaced by the neutral pose."""
-    guess = geometric_parameters(model, centres)
+    guess = model.from_reported(geometric_parameters(model, centres))
     neutral = model.neutral(height_m or DEFAULT_HEIGHT_M)
     base = np.asarray(centres)[0]
     if np.isfinite(base).all():

@@ -59,6 +59,7 @@ def filter_tuning(tuning: TuningProfile) -> FilterTuning:
         length_settled_sd_m=tuning.length_settled_sd_m,
         foot_contact=tuple(tuning.foot_contact),
         contact_sd_m=tuning.contact_sd_m,
+        shoulder=tuning.shoulder,
         joint_limits={k: (math.radians(lo), math.radians(hi)) for k, (lo, hi) in tuning.joint_limits.items()},
     )
 

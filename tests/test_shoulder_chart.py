@@ -1,0 +1,109 @@
+"""The shoulder without a singularity: exponential coordinates in the filter, OpenSim angles out.
+
+The model's kinematics with `shoulder="exp"` must be the same body as the Z-X-Y one, its Jacobian the
+true derivative, and a filter on it must follow a lateral arm raise through 90° abduction, where the
+Z-X-Y triple is singular.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from kinescore.filter import ConstrainedEKF, FilterTuning
+from kinescore.filter.tuning import SIGMA2_GROUPS
+from kinescore.model import BodyModel
+from kinescore.model.derived import DERIVED_ANGLES
+from kinescore.reference.angles import derived_series
+
+ARMS = ("arm_flex_r", "arm_add_r", "arm_rot_r", "arm_flex_l", "arm_add_l", "arm_rot_l")
+
+
+@pytest.fixture(scope="module")
+def exp_model() -> BodyModel:
+    return BodyModel(shoulder="exp")
+
+
+def _random_pose(model: BodyModel, rng: np.random.Generator) -> np.ndarray:
+    params = model.neutral()
+    for name in (*ARMS, "elbow_flex_r", "clavicle_elev_l", "hip_flexion_r", "knee_angle_l", "lumbar_extension"):
+        i = model.index(name)
+        params[i] = rng.uniform(max(model.lower[i], -2.5), min(model.upper[i], 2.5)) * 0.8
+    return params
+
+
+def test_the_exp_chart_is_the_same_body_with_the_true_jacobian(model: BodyModel, exp_model: BodyModel) -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(6):
+        euler = _random_pose(model, rng)
+        exp = exp_model.from_reported(euler)
+        np.testing.assert_allclose(exp_model.positions(exp), model.positions(euler), atol=1e-12)
+        kin = exp_model.kinematics(exp)
+        np.testing.assert_allclose(kin.positions, model.positions(euler), atol=1e-12)
+        step = 1e-6
+        numeric = np.column_stack(
+            [
+                (exp_model.positions(exp + step * e) - exp_model.positions(exp - step * e)).ravel() / (2 * step)
+                for e in np.eye(exp_model.n_params)
+            ]
+        )
+        np.testing.assert_allclose(kin.jacobian, numeric, atol=1e-6)
+        # Back to the same orientation (the branch may differ from the one drawn: compare the arm's body).
+        np.testing.assert_allclose(model.positions(exp_model.reported(exp)), model.positions(euler), atol=1e-9)
+
+
+def test_reported_angles_are_on_the_anatomical_branch(model: BodyModel, exp_model: BodyModel) -> None:
+    hanging = model.neutral()
+    hanging[model.index("arm_add_r")] = np.radians(-10.0)
+    # The far Euler twin of the same arm: (f + 180°, 180° - a, r + 180°), shifted into the limits.
+    twin = hanging.copy()
+    f, a, r = (model.index(n) for n in ("arm_flex_r", "arm_add_r", "arm_rot_r"))
+    twin[f], twin[a], twin[r] = np.pi, np.radians(-170.0), np.pi - 2 * np.pi
+    np.testing.assert_allclose(model.positions(twin), model.positions(hanging), atol=1e-12)
+    reported = exp_model.reported(exp_model.from_reported(twin))
+    np.testing.assert_allclose(reported[[f, a, r]], hanging[[f, a, r]], atol=1e-9)
+    np.testing.assert_allclose(model.anatomical_shoulders(twin[None])[0][[f, a, r]], hanging[[f, a, r]], atol=1e-9)
+
+
+def _lateral_raise(model: BodyModel) -> tuple[np.ndarray, np.ndarray]:
+    """The right arm raised sideways to 150° and back in 4 s (through the Z-X-Y singularity at 90°)."""
+    times = np.arange(0.0, 5.0, 1.0 / 30.0)
+    phase = np.clip((times - 0.5) / 4.0, 0.0, 1.0)
+    truth = np.tile(model.neutral(), (times.size, 1))
+    truth[:, model.index("arm_add_r")] = -np.radians(5.0 + 145.0 * np.sin(np.pi * phase))
+    truth[:, model.index("elbow_flex_r")] = np.radians(10.0)
+    return times, truth
+
+
+def test_a_lateral_raise_through_90_degrees_is_followed(model: BodyModel) -> None:
+    times, truth = _lateral_raise(model)
+    rng = np.random.default_rng(5)
+    centres = np.stack([model.positions(p) for p in truth]) + rng.normal(0.0, 0.005, (times.size, 15, 3))
+    sigma2 = {group: 1e3 for group in SIGMA2_GROUPS} | {"shoulder_rotation": 1e-3}
+    sources, elevation = DERIVED_ANGLES["shoulder_elevation_r"]
+    true_elevation = np.degrees([elevation(*(p[model.index(s)] for s in sources)) for p in truth])
+    errors, jumps = {}, {}
+    for chart in ("euler", "exp"):
+        ekf = ConstrainedEKF(model, FilterTuning(sigma2=sigma2, shoulder=chart))
+        params = np.array([ekf.step(t, c).params for t, c in zip(times, centres, strict=True)])
+        estimate = np.degrees(derived_series(params, model.coordinate_names, "shoulder_elevation_r"))
+        errors[chart] = float(np.sqrt(np.mean((estimate - true_elevation) ** 2)))
+        jumps[chart] = float(np.abs(np.diff(estimate)).max())
+    assert errors["exp"] < 3.0, errors
+    # The elevation never jumps between frames (the arm moves ≤ 2° per frame here).
+    assert jumps["exp"] < 6.0, jumps
+    assert errors["exp"] <= errors["euler"], errors
+
+
+def test_smoothed_outputs_of_the_exp_chart_are_reported_angles(model: BodyModel) -> None:
+    times, truth = _lateral_raise(model)
+    centres = np.stack([model.positions(p) for p in truth])
+    ekf = ConstrainedEKF(model, FilterTuning(shoulder="exp"), keep_history=True)
+    outputs = [ekf.step(t, c) for t, c in zip(times, centres, strict=True)]
+    smoothed = ekf.smoothed(outputs)
+    wrist = 5  # WristRight
+    # Read as Z-X-Y angles by the caller's model, the smoothed arm is where the person's is (the
+    # exponential coordinates themselves, read that way, would put a raised arm far off).
+    for k in range(0, times.size, 10):
+        assert np.isfinite(smoothed[k].params).all()
+        np.testing.assert_allclose(model.positions(smoothed[k].params)[wrist], centres[k, wrist], atol=0.04)
