@@ -199,7 +199,6 @@ class ConstrainedEKF:
             dtype=np.intp,
         )
         self._planted = np.array([side.lower() in self.tuning.foot_contact for side in LEG_SIDES])
-        self._contact_rows = self._legs[self._planted, 2].copy()
         self._anchors = np.full((len(LEG_SIDES), 3), np.nan)
         self._standing_since: float | None = None
         # Joint centres whose own innovation may restart the filter (kernels.update), and the ankles
@@ -516,7 +515,7 @@ class ConstrainedEKF:
                 self._settle_lengths()
         else:
             self._standing_since = None
-        if not self._contact_rows.size:
+        if not self._planted.any():
             return centres, n_used
         weight = min(1.0, (t - self.t) / CONTACT_FOLLOW_S)
         # Height of each Kinect ankle above its foot's place (NaN where either is unknown).

@@ -184,8 +184,7 @@ class BodyModel:
         def ball(parent: int, suffix: str) -> int:
             """The shoulder as one spherical joint (exponential coordinates of the Z-X-Y triple's axes)."""
             jid = model.addJoint(parent, pin.JointModelSpherical(), identity, f"shoulder_{suffix}")
-            params = tuple(self._index[f"{name}_{suffix}"] for name in ARM_TRIPLE)
-            signs = np.array([_axis(COORDINATES_BY_NAME[f"{name}_{suffix}"].axis).sum() for name in ARM_TRIPLE])
+            params, signs = self._arm_triple(suffix)
             temporary = self.n_params + 3 * len(spherical)
             source.extend(range(temporary, temporary + 3))
             spherical.append((jid, params, signs, temporary))
@@ -283,13 +282,7 @@ class BodyModel:
         self._upper_all = np.concatenate([self.upper, np.full(self.n_lengths, np.inf)])
         self._no_previous = np.full(self.n_params, np.nan)
         # Every shoulder's Euler triple (parameter indices) and axis signs, in either chart.
-        self._arm_triples = [
-            (
-                np.array([self._index[f"{n}_{side}"] for n in ARM_TRIPLE], dtype=np.intp),
-                np.array([_axis(COORDINATES_BY_NAME[f"{n}_{side}"].axis).sum() for n in ARM_TRIPLE]),
-            )
-            for side in ("r", "l")
-        ]
+        self._arm_triples = [self._arm_triple(side) for side in ("r", "l")]
         # d q_pin / d params: 0/1, with two ones in the columns of shared lengths (Euler shoulders).
         self._pin_to_params = np.zeros((model.nv, self.n_params))
         if not spherical:
@@ -310,6 +303,14 @@ class BodyModel:
                 prismatic[model.joints[j].idx_v] = True
         self._support = support.astype(np.bool_)
         self._prismatic = prismatic
+
+    def _arm_triple(self, side: str) -> tuple[np.ndarray, np.ndarray]:
+        """A shoulder's (flexion, adduction, rotation) parameter indices and its axes' signs against Z, X, Y."""
+        names = [f"{name}_{side}" for name in ARM_TRIPLE]
+        return (
+            np.array([self._index[n] for n in names], dtype=np.intp),
+            np.array([_axis(COORDINATES_BY_NAME[n].axis).sum() for n in names]),
+        )
 
     # --- kinematics ------------------------------------------------------------------------
     def pin_configuration(self, params: np.ndarray) -> np.ndarray:
