@@ -74,3 +74,19 @@ def test_back_to_back_real_session_is_counted_exactly_and_in_time():
     assert kinect["segmented_one_rate"] == 1.0, kinect["failed_segmented"]
     assert kinect["event_delay_s"]["max"] <= 0.5
     assert kinect["rom_error"]["n"] == 6
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "named"),
+    [
+        ("--devices", "cekf", "kinect, vicon"),
+        ("--kinds", "backtoback", "back_to_back"),
+        ("--subjects", "one", "subject numbers"),
+    ],
+)
+def test_a_mistyped_option_is_one_clear_line(tmp_path: Path, capsys, option: str, value: str, named: str) -> None:
+    from kinescore.cli import main
+
+    code = main(["bench", "real", "--data", str(tmp_path), option, value])
+    err = capsys.readouterr().err
+    assert code != 0 and named in err and "Traceback" not in err

@@ -700,6 +700,15 @@ def _json_takes_a_file(bench_parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _listed(option: str, text: str, known: Sequence[str]) -> tuple[str, ...]:
+    """A comma-separated option's values, each one of `known` (else a ValueError naming them)."""
+    values = tuple(v for v in text.split(",") if v)
+    unknown = [v for v in values if v not in known]
+    if unknown or not values:
+        raise ValueError(f"{option}: unknown {', '.join(unknown) or 'empty list'}; known: {', '.join(known)}")
+    return values
+
+
 def register_real(bench_parser: argparse.ArgumentParser) -> None:
     """Add `real` to the `bench` command's choices and its options."""
     which = next(a for a in bench_parser._actions if a.dest == "which")  # argparse has no public API for this
@@ -718,12 +727,18 @@ def register_real(bench_parser: argparse.ArgumentParser) -> None:
             return delegate(args)
         if args.data is None:
             raise ValueError("bench real needs --data DIR (holding UI-PRMD/ and KERAAL/)")
+        devices = _listed("--devices", args.devices, ("kinect", "vicon"))
+        kinds = _listed("--kinds", args.kinds, KINDS)
+        try:
+            subjects = tuple(int(s) for s in args.subjects.split(",") if s)
+        except ValueError:
+            raise ValueError(f"--subjects takes comma-separated subject numbers, got {args.subjects!r}") from None
         result = bench_real(
             args.data,
             [e for e in args.exercises.split(",") if e] if args.exercises else None,
-            tuple(int(s) for s in args.subjects.split(",")),
-            tuple(k for k in args.kinds.split(",") if k),
-            tuple(d for d in args.devices.split(",") if d),
+            subjects,
+            kinds,
+            devices,
             log=sys.stderr,
         )
         if args.json is True:
