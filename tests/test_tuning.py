@@ -87,7 +87,11 @@ def _uiprmd_copy(tmp_path, trials):
 
     source = Path(__file__).parent / "data" / "uiprmd" / "Segmented Movements"
     for trial in trials:
-        for sub, suffix in (("Kinect/Positions", "positions"), ("Kinect/Angles", "angles"), ("Vicon/Positions", "positions")):
+        for sub, suffix in (
+            ("Kinect/Positions", "positions"),
+            ("Kinect/Angles", "angles"),
+            ("Vicon/Positions", "positions"),
+        ):
             file = source / sub / f"{trial}_{suffix}.txt.gz"
             if file.exists():
                 (tmp_path / "Segmented Movements" / sub).mkdir(parents=True, exist_ok=True)
@@ -134,3 +138,28 @@ def test_classical_tuning_follows_the_reference_frequency_content(tmp_path) -> N
     assert all(v > 0 for v in sigma2.values())
     inside = np.isfinite(trial.reference_params[:, 0])
     assert 0.5 * len(trial.times) < inside.sum() <= len(trial.times)
+
+
+def test_tune_never_writes_a_shipped_profile_without_write_builtin(tmp_path, monkeypatch, capsys) -> None:
+    from kinescore.cli import main
+    from kinescore.resources import tuning_profiles_dir
+
+    shipped = tuning_profiles_dir() / "arm_raise.json"
+    before = shipped.read_bytes()
+    monkeypatch.chdir(tmp_path)
+    assert main(["tune", "--exercise", "arm_raise", "--seeds", "101", "--max-evaluations", "1"]) == 0
+    assert (tmp_path / "arm_raise.tuning.json").is_file()
+    # --out into the shipped folder is refused before any tuning, with the way to do it on purpose.
+    assert main(["tune", "--exercise", "arm_raise", "--out", str(shipped), "--max-evaluations", "1"]) != 0
+    assert "--write-builtin" in capsys.readouterr().err
+    assert shipped.read_bytes() == before
+
+
+def test_tune_write_builtin_writes_the_shipped_profile(tmp_path, monkeypatch) -> None:
+    import kinescore.tuning.cli as tune_cli
+    from kinescore.cli import main
+
+    monkeypatch.setattr(tune_cli, "tuning_profiles_dir", lambda: tmp_path)
+    assert main(["tune", "--exercise", "arm_raise", "--seeds", "101", "--max-evaluations", "1", "--write-builtin"]) == 0
+    written = json.loads((tmp_path / "arm_raise.json").read_text())
+    assert written["id"] == "arm_raise" and "eq. 8" in written["provenance"]["method"]

@@ -1,4 +1,5 @@
-"""`kinescore tune`: tune the filter's Q for one exercise and write tuning_profiles/<id>.json."""
+"""`kinescore tune`: tune the filter's Q for one exercise and write a tuning profile (./<id>.tuning.json,
+--out, or with --write-builtin the shipped tuning_profiles/<id>.json)."""
 
 from __future__ import annotations
 
@@ -30,7 +31,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="hold a σ² group of the tuning profile at this value instead of tuning it (repeatable), e.g. "
         "shoulder_rotation=1e-3 for an axial rotation no joint of the cost measures",
     )
-    parser.add_argument("--out", type=Path, help="tuning profile to write (default: the built-in one for the exercise)")
+    target = parser.add_mutually_exclusive_group()
+    target.add_argument("--out", type=Path, help="tuning profile to write (default: ./<exercise>.tuning.json)")
+    target.add_argument(
+        "--write-builtin",
+        action="store_true",
+        help="overwrite the shipped tuning_profiles/<exercise>.json (a deliberate re-tuning, with its provenance)",
+    )
     parser.set_defaults(func=_run)
 
 
@@ -90,6 +97,22 @@ def _fixed_groups(assignments: list[str]) -> dict[str, float]:
     return {filter_group_name(group): value for group, value in values.items()}
 
 
+def _output_path(args: argparse.Namespace, profile_id: str) -> Path:
+    """Where the tuning goes: --out, ./<id>.tuning.json, or with --write-builtin the shipped profile.
+
+    A shipped profile is never written without --write-builtin (a plain `kinescore tune` once overwrote
+    tuning_profiles/deep_squat.json and its provenance notes).
+    """
+    builtin = tuning_profiles_dir() / f"{profile_id}.json"
+    if args.write_builtin:
+        return builtin
+    out = args.out or Path.cwd() / f"{profile_id}.tuning.json"
+    shipped = tuning_profiles_dir().resolve()
+    if out.resolve().parent == shipped:
+        raise ValueError(f"--out {out}: that is a shipped tuning profile; pass --write-builtin to overwrite it")
+    return out
+
+
 def _run(args: argparse.Namespace) -> int:
     from kinescore.exercise import load_profile
     from kinescore.exercise.profile import QSigma2
@@ -98,6 +121,7 @@ def _run(args: argparse.Namespace) -> int:
     from kinescore.tuning.optimal import tune_sigma2
 
     profile = load_profile(args.exercise)
+    out = _output_path(args, profile.id)
     try:
         seeds = tuple(int(s) for s in args.seeds.split(","))
         low, high = (float(v) for v in args.box.split(","))
@@ -144,7 +168,6 @@ def _run(args: argparse.Namespace) -> int:
             ),
         }
     )
-    out = args.out or tuning_profiles_dir() / f"{profile.id}.json"
     out.write_text(json.dumps(tuning.model_dump(mode="json"), indent=2) + "\n", encoding="utf-8")
     print(
         json.dumps(
