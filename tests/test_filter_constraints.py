@@ -17,12 +17,12 @@ from conftest import random_feasible_pose
 TOLERANCE = 1e-9
 LEFT_RIGHT = [(3, 6), (4, 7), (5, 8), (9, 12), (10, 13), (11, 14)]  # model joint-centre pairs
 
+
 @pytest.fixture(autouse=True, scope="module")
 def single_threaded_blas():
     # The filter's matrices are small: BLAS threads only fight over the CI's two cores.
     with threadpool_limits(1):
         yield
-
 
 
 def adversarial_frames(model: BodyModel, seed: int, noise_m: float, attack: str, n_frames: int = 12):

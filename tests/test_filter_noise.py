@@ -24,7 +24,6 @@ def single_threaded_blas():
         yield
 
 
-
 def test_q_block_is_sigma2_gtg_and_zero_for_lengths(model: BodyModel) -> None:
     dt = 0.04
     cekf = ConstrainedEKF(model)

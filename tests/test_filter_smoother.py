@@ -13,12 +13,12 @@ from kinescore.model import BodyModel
 
 WELL_OBSERVED = ("knee_angle_r", "knee_angle_l", "arm_flex_r", "elbow_flex_r", "elbow_flex_l", "pelvis_ty")
 
+
 @pytest.fixture(autouse=True, scope="module")
 def single_threaded_blas():
     # The filter's matrices are small: BLAS threads only fight over the CI's two cores.
     with threadpool_limits(1):
         yield
-
 
 
 def test_smoother_reduces_error_and_keeps_constraints(model: BodyModel) -> None:

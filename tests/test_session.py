@@ -31,7 +31,9 @@ def test_push_returns_angles_lengths_and_quality(keraal) -> None:
     for frame in keraal.frames[:30]:
         result = session.push(frame)
     assert result is not None and not result.skipped
-    assert set(session.model.coordinate_names) | {"shoulder_elevation_r", "shoulder_elevation_l"} == set(result.angles_deg)
+    assert set(session.model.coordinate_names) | {"shoulder_elevation_r", "shoulder_elevation_l"} == set(
+        result.angles_deg
+    )
     assert all(np.isfinite(v) for v in result.angles_deg.values())
     assert 0.3 < result.lengths_m["trunk"] < 0.7
     assert result.quality.tracked + result.quality.inferred + result.quality.missing == 15

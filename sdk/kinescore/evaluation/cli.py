@@ -13,7 +13,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--data", type=Path, required=True, help="UI-PRMD root (holding 'Segmented Movements')")
     parser.add_argument("--exercise", required=True, help="profile id (deep_squat, hurdle_step, sit_to_stand, ...)")
     parser.add_argument("--subjects", default="1,2", help="comma-separated subject numbers")
-    parser.add_argument("--tuning", type=Path, help="tuning profile JSON for the 'optimal' CEKF (default: the built-in)")
+    parser.add_argument(
+        "--tuning", type=Path, help="tuning profile JSON for the 'optimal' CEKF (default: the built-in)"
+    )
     parser.add_argument("--json", type=Path, help="write the result here (it is printed too)")
     parser.add_argument("--figures", type=Path, help="folder for the PNG figures")
     parser.set_defaults(func=_run)

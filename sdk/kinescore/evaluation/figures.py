@@ -47,7 +47,9 @@ def angles_figure(
     for ax, joint in zip(axes.flat, joints, strict=False):
         ax.plot(t, np.degrees(trial.reference_angle(joint)), "k", lw=2, label="reference (Vicon + MKO)")
         ax.plot(t, np.degrees(_angle(estimates["optimal"][0], model, joint)), "tab:blue", label="CEKF optimal")
-        ax.plot(t, np.degrees(_angle(estimates["classical"][0], model, joint)), "tab:green", ls="--", label="CEKF classical")
+        ax.plot(
+            t, np.degrees(_angle(estimates["classical"][0], model, joint)), "tab:green", ls="--", label="CEKF classical"
+        )
         if joint in kinect_own:
             ax.plot(t, np.degrees(kinect_own[joint]), "tab:orange", ls=":", label="Kinect's own")
         ax.set_title(joint, fontsize=9)

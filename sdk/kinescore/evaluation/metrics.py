@@ -69,7 +69,9 @@ def _round(value: float | None, digits: int = 2) -> float | None:
     return None if value is None else round(value, digits)
 
 
-def method_result(method: str, names: Sequence[str], per_rep: Sequence[Mapping[str, tuple[float, float]]]) -> MethodResult:
+def method_result(
+    method: str, names: Sequence[str], per_rep: Sequence[Mapping[str, tuple[float, float]]]
+) -> MethodResult:
     """Collect per-repetition {joint: (rmsd_deg, cc)} into a MethodResult."""
     joints = list(dict.fromkeys(j for rep in per_rep for j in rep))
     return MethodResult(

@@ -156,9 +156,7 @@ def _short_interior_gaps(valid: np.ndarray, max_gap: int) -> np.ndarray:
     starts = np.flatnonzero(edges == -1)
     stops = np.flatnonzero(edges == 1)
     keep = [
-        np.arange(a, b)
-        for a, b in zip(starts, stops, strict=True)
-        if a > 0 and b < valid.size and b - a <= max_gap
+        np.arange(a, b) for a, b in zip(starts, stops, strict=True) if a > 0 and b < valid.size and b - a <= max_gap
     ]
     return np.concatenate(keep) if keep else np.zeros(0, dtype=np.intp)
 
