@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import pytest
 
 from kinescore.exercise import RepCompleted
-from kinescore.session import Session
+from kinescore.session import RepSummary, Session
 from kinescore.synth import RepSpec, synthesize
 
 EXERCISES = {
@@ -50,7 +50,7 @@ ROM_ERROR = {
 @dataclass
 class Ran:
     truth: list
-    reps: list[RepCompleted]
+    reps: list[RepSummary]  # the session summary's repetitions, partial ones included
     event_time: dict[int, float]  # repetition index -> time of the frame that brought its rep_completed
 
 
@@ -62,11 +62,11 @@ def run_session(exercise: str, reps, seed: int, height: float, **synth) -> Ran:
         for event in session.push(frame).events:
             if isinstance(event, RepCompleted):
                 event_time[event.index] = frame.t
-    session.finish()
-    return Ran(result.truth.reps, list(session._reps), event_time)
+    return Ran(result.truth.reps, list(session.finish().reps), event_time)
 
 
-# Measured failures with the current CEKF (xfail, not strict: they pass once the filter's angles allow it).
+# Measured failures with the current CEKF (strict xfails: one that starts passing fails the suite, so that
+# its mark and its measured reason are removed rather than left to go stale).
 # Empty today. stepping passes with the filter of commit 95eaa47 (the partial step's event 0.14 s after its end)
 # but hangs on the filter's numerics: with that of 32b2e1c the event came 0.63 s after (limit 0.5 s).
 COUNT_FAILS: dict[str, str] = {}
@@ -77,7 +77,7 @@ START_FAILS: dict[tuple[str, str], str] = {}
 def _marks(key, fails: dict, limited: bool = True) -> list:
     exercise = key[0] if isinstance(key, tuple) else key
     reason = fails.get(key) or (FILTER_LIMITED.get(exercise) if limited else None)
-    return [pytest.mark.xfail(reason=reason, strict=False)] if reason else []
+    return [pytest.mark.xfail(reason=reason, strict=True)] if reason else []
 
 
 @pytest.fixture(scope="module")
