@@ -27,6 +27,9 @@ def test_the_wheel_carries_its_profiles_and_finds_them_from_anywhere(tmp_path) -
     exercises, tuning = (Path(p) for p in json.loads(where.stdout))
     assert exercises == target / "kinescore" / "_data" / "exercises"
     assert tuning == target / "kinescore" / "_data" / "tuning_profiles"
+    # PEP 561: type checkers read the package's own annotations; the Kinect error model ships with synth.
+    assert (target / "kinescore" / "py.typed").is_file()
+    assert (target / "kinescore" / "synth" / "kinect_uiprmd_s01.json").is_file()
     listed = subprocess.run(
         [sys.executable, "-m", "kinescore", "profiles", "list", "--json"],
         cwd=elsewhere,
