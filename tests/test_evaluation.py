@@ -130,3 +130,22 @@ def test_evaluate_leaves_out_a_repetition_whose_reference_failed(tmp_path, monke
     assert result["reference_check"]["m01_s02_e01"]["failed"] is True
     assert all(j["n"] == 1 for m in result["methods"].values() for j in m["joints"].values())
     assert list(result["alignment"]) == ["m01_s01_e01"]
+
+
+def test_evaluation_reads_the_exercise_steps_derived_angles() -> None:
+    # shoulder_rotation's primary angle is the exercise step's forearm elevation: evaluate once died on it.
+    from kinescore.evaluation.uiprmd import _angle
+    from kinescore.model import BodyModel
+    from kinescore.sensors.mapping import MODEL_JOINT_CENTRES
+
+    model = BodyModel()
+    params = model.neutral()
+    params[model.index("arm_add_r")] = np.radians(-90.0)
+    params[model.index("elbow_flex_r")] = np.radians(90.0)
+    params[model.index("arm_rot_r")] = np.radians(30.0)
+    series = _angle(np.stack([params, params]), model, "forearm_elevation_r")
+    centres = model.positions(params)
+    elbow, wrist = (centres[MODEL_JOINT_CENTRES.index(n)] for n in ("ElbowRight", "WristRight"))
+    forearm = (wrist - elbow) / np.linalg.norm(wrist - elbow)
+    expected = np.degrees(np.arccos(-forearm[1]))  # against the (upright) thorax's downward axis
+    np.testing.assert_allclose(np.degrees(series), expected, atol=1e-6)

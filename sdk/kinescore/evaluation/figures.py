@@ -12,15 +12,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from kinescore.exercise.derived import ALL_DERIVED  # noqa: E402
 from kinescore.model import BodyModel  # noqa: E402
-from kinescore.model.derived import DERIVED_ANGLES  # noqa: E402
 from kinescore.reference.angles import derived_series  # noqa: E402
 from kinescore.tuning.datasets import PairedTrial  # noqa: E402
 
 
 def _angle(params: np.ndarray, model: BodyModel, name: str) -> np.ndarray:
-    if name in DERIVED_ANGLES:
-        return derived_series(params, model.coordinate_names, name)
+    if name in ALL_DERIVED:
+        return derived_series(params, model.coordinate_names, name, ALL_DERIVED)
     return params[:, model.index(name)]
 
 

@@ -35,10 +35,10 @@ from kinescore.evaluation import baselines
 from kinescore.evaluation.baselines import ONE_EURO_STANDARD, ONE_EURO_SWEEP, one_euro
 from kinescore.evaluation.metrics import method_result, rmsd_and_cc, summarise
 from kinescore.exercise import load_profile
+from kinescore.exercise.derived import ALL_DERIVED
 from kinescore.exercise.profile import TuningProfile
 from kinescore.filter import FilterTuning
 from kinescore.model import BodyModel
-from kinescore.model.derived import DERIVED_ANGLES
 from kinescore.reference.align import time_normalise
 from kinescore.reference.angles import derived_series
 from kinescore.reference.quality import ReferenceQuality, reference_quality
@@ -94,8 +94,8 @@ def run_filter(model: BodyModel, tuning: FilterTuning, trial: PairedTrial, smoot
 
 
 def _angle(params: np.ndarray, model: BodyModel, name: str) -> np.ndarray:
-    if name in DERIVED_ANGLES:
-        return derived_series(params, model.coordinate_names, name)
+    if name in ALL_DERIVED:
+        return derived_series(params, model.coordinate_names, name, ALL_DERIVED)
     return params[:, model.index(name)]
 
 

@@ -38,13 +38,14 @@ centres), so steps 2 and 3 weight the residuals of SpineBase and the hips by PEL
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import least_squares
 from scipy.sparse import csr_matrix, lil_matrix
 
-from kinescore.model import BodyModel, derived_angles
+from kinescore.model import BodyModel
 from kinescore.model.coordinates import HIP_FORWARD_ANGLE_RAD
 from kinescore.model.derived import DERIVED_ANGLES
 from kinescore.model.ik import fit_frame, parameter_bounds
@@ -93,14 +94,23 @@ class ReferenceAngles:
         return np.column_stack([self.angle(n) for n in names])
 
 
-def derived_series(params: np.ndarray, coordinate_names: tuple[str, ...], name: str) -> np.ndarray:
-    """(n,) a derived angle of every row of (n, >= n_coords) parameters (NaN rows stay NaN)."""
-    sources = DERIVED_ANGLES[name][0]
+def derived_series(
+    params: np.ndarray,
+    coordinate_names: tuple[str, ...],
+    name: str,
+    table: Mapping[str, tuple[tuple[str, ...], Callable[..., float]]] = DERIVED_ANGLES,
+) -> np.ndarray:
+    """(n,) a derived angle of every row of (n, >= n_coords) parameters (NaN rows stay NaN).
+
+    `table`: name -> (source coordinates, function), the model's derived angles by default (a later step
+    passes its own, e.g. kinescore.exercise.derived.ALL_DERIVED).
+    """
+    sources, function = table[name]
     columns = [coordinate_names.index(s) for s in sources]
     out = np.full(params.shape[0], np.nan)
     for k, row in enumerate(params):
         if np.isfinite(row[columns]).all():
-            out[k] = derived_angles(dict(zip(sources, row[columns], strict=True)))[name]
+            out[k] = function(*row[columns])
     return out
 
 

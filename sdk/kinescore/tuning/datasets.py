@@ -24,12 +24,12 @@ from pathlib import Path
 import numpy as np
 
 from kinescore.exercise import Profile
+from kinescore.exercise.derived import ALL_DERIVED
 from kinescore.exercise.profile import MeasurementNoise, TuningProfile
 from kinescore.filter import FilterTuning
 from kinescore.filter.noise import frequency_content, sigma2_from_frequency
 from kinescore.filter.tuning import GROUP_OF_COORDINATE
 from kinescore.model import BodyModel
-from kinescore.model.derived import DERIVED_ANGLES
 from kinescore.reference import Alignment, align_repetitions, r_from_alignments
 from kinescore.reference.angles import ReferenceAngles, derived_series, reference_angles, vicon_reference_centres
 from kinescore.sensors import read_recording, recording_measurement
@@ -109,8 +109,8 @@ class PairedTrial:
         names = self.reference.coordinate_names
         if name in names:
             return self.reference_params[:, names.index(name)]
-        if name in DERIVED_ANGLES and set(DERIVED_ANGLES[name][0]) <= set(names):
-            return derived_series(self.reference_params, names, name)
+        if name in ALL_DERIVED and set(ALL_DERIVED[name][0]) <= set(names):
+            return derived_series(self.reference_params, names, name, ALL_DERIVED)
         return np.full(self.times.size, np.nan)
 
     def tuning_trial(self, joints: Sequence[str]) -> TuningTrial:
@@ -191,7 +191,7 @@ def uiprmd_trials(root: str | Path, exercise_id: str, subject: int, model: BodyM
 def model_joints(joints: Sequence[str], model: BodyModel) -> tuple[str, ...]:
     """The joints of the model variant (coordinates, and derived angles of its coordinates): eq. 8's targets."""
     names = set(model.coordinate_names)
-    return tuple(j for j in joints if j in names or (j in DERIVED_ANGLES and set(DERIVED_ANGLES[j][0]) <= names))
+    return tuple(j for j in joints if j in names or (j in ALL_DERIVED and set(ALL_DERIVED[j][0]) <= names))
 
 
 def measurement_noise_from_data(trials: Sequence[PairedTrial]) -> tuple[MeasurementNoise, dict[str, object]]:

@@ -19,10 +19,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares
 
+from kinescore.exercise.derived import ALL_DERIVED
 from kinescore.filter import SIGMA2_GROUPS, FilterTuning
 from kinescore.filter.run import filter_measurements
 from kinescore.model import BodyModel
-from kinescore.model.derived import DERIVED_ANGLES
 from kinescore.reference.angles import derived_series
 
 SIGMA2_BOUNDS = (1e-3, 1e2)  # the paper's eq. 8
@@ -67,8 +67,8 @@ def angle_columns(coordinate_names: Sequence[str], joints: Sequence[str]) -> Cal
     def pick(coords: np.ndarray) -> np.ndarray:
         columns = []
         for joint in joints:
-            if joint in DERIVED_ANGLES:
-                columns.append(derived_series(coords, tuple(coordinate_names), joint))
+            if joint in ALL_DERIVED:
+                columns.append(derived_series(coords, tuple(coordinate_names), joint, ALL_DERIVED))
             else:
                 columns.append(coords[:, index[joint]])
         return np.column_stack(columns)
