@@ -149,7 +149,7 @@ class ConstrainedEKF:
         # The model the filter's state lives on: the caller's, or one with exponential-coordinate shoulders
         # (kinescore.model.shoulder); outputs are always in the caller's model's coordinates.
         self.kin = model if model.shoulder == self.tuning.shoulder else BodyModel(model.variant, self.tuning.shoulder)
-        self._reported: np.ndarray | None = None  # the last output's parameters (the shoulders' branch)
+        self._reported: np.ndarray | None = None  # the last output's parameters (the singular hold)
         self.height_m = height_m
         self.constrained = constrained
         self.keep_history = keep_history
@@ -593,8 +593,9 @@ class ConstrainedEKF:
         self, params: np.ndarray, velocities: np.ndarray, previous: np.ndarray | None
     ) -> tuple[np.ndarray, np.ndarray]:
         """Parameters and velocities of the filter's state in the caller's model's coordinates: the
-        shoulders' Z-X-Y angles on the branch nearest `previous` (kinescore.model.shoulder), their rates
-        by a 1 ms step along the velocity. The identity when the filter's model is the caller's."""
+        shoulders' Z-X-Y angles on the anatomical branch (`previous`: the last report, whose flexion is
+        held at the singularity; kinescore.model.shoulder), their rates by a 1 ms step along the
+        velocity. The identity when the filter's model is the caller's."""
         if self.kin is self.model:
             return params, velocities
         reported = self.kin.reported(params, previous)

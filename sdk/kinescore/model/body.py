@@ -270,12 +270,13 @@ class BodyModel:
         self._single_q = np.array([model.joints[j].idx_q for j in single], dtype=np.intp)
         self._single_v = np.array([model.joints[j].idx_v for j in single], dtype=np.intp)
         self._single_param = self.pin_source[self._single_v]
-        self._spherical = [(model.joints[jid].idx_q, np.array(p, dtype=np.intp), sg, t) for jid, p, sg, t in spherical]
-        # The same as arrays, for the compiled kernels of kinescore.model.shoulder.
-        self._ball_q = np.array([b[0] for b in self._spherical], dtype=np.intp)
-        self._ball_params = np.array([b[1] for b in self._spherical], dtype=np.intp).reshape(-1, 3)
-        self._ball_signs = np.array([b[2] for b in self._spherical], dtype=float).reshape(-1, 3)
-        self._ball_columns = np.array([b[3] for b in self._spherical], dtype=np.intp)
+        # The spherical shoulders, as arrays for the compiled kernels of kinescore.model.shoulder: each one's
+        # configuration index, (flexion, adduction, rotation) parameters, axis signs, temporary columns.
+        self._spherical = bool(spherical)
+        self._ball_q = np.array([model.joints[b[0]].idx_q for b in spherical], dtype=np.intp)
+        self._ball_params = np.array([b[1] for b in spherical], dtype=np.intp).reshape(-1, 3)
+        self._ball_signs = np.array([b[2] for b in spherical], dtype=float).reshape(-1, 3)
+        self._ball_columns = np.array([b[3] for b in spherical], dtype=np.intp)
         self._n_columns = self.n_params + 3 * len(spherical)
         # Limits over all parameters (the shoulders' branch choice of `reported`), and "no previous report".
         self._lower_all = np.concatenate([self.lower, np.full(self.n_lengths, -np.inf)])
@@ -337,7 +338,8 @@ class BodyModel:
     def reported(self, params: np.ndarray, previous: np.ndarray | None = None) -> np.ndarray:
         """`params` with the shoulders as OpenSim Z-X-Y angles (a copy; the identity for Euler shoulders).
 
-        `previous`: the last reported parameters, for the branch nearest them (kinescore.model.shoulder).
+        `previous`: the last reported parameters, whose flexion is held where the adduction is within a
+        degree of ±90° (the branch itself is always the anatomical one; kinescore.model.shoulder).
         """
         params = np.asarray(params, dtype=float)
         if not self._spherical:
@@ -364,7 +366,7 @@ class BodyModel:
     def from_reported(self, params: np.ndarray) -> np.ndarray:
         """The inverse of `reported`: OpenSim shoulder angles -> this model's parameters (NaN stays NaN)."""
         params = np.array(params, dtype=float)
-        for _, triple, signs, _ in self._spherical:
+        for triple, signs in zip(self._ball_params, self._ball_signs, strict=True):
             angles = params[triple]
             if not np.isfinite(angles).all():
                 continue
