@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -77,7 +78,7 @@ def lengths_figure(path: Path, trial: PairedTrial, estimate: np.ndarray, model: 
     _save(fig, path)
 
 
-def spm_figure(path: Path, curves: dict[str, tuple[np.ndarray, np.ndarray, object]]) -> None:
+def spm_figure(path: Path, curves: dict[str, tuple[np.ndarray, np.ndarray, Any]]) -> None:
     """Fig. 6: per joint, mean ± SD of |error| (optimal, classical) over the cycle, and SPM{t} with t*."""
     fig, axes = plt.subplots(2, len(curves), figsize=(3.6 * len(curves), 5.5), squeeze=False)
     x = np.linspace(0, 100, 101)

@@ -29,6 +29,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -367,7 +368,7 @@ def preset_calibration(model: dict[str, JointErrorModel], source: str) -> dict[s
             "extra_sd_m": extra,
         }
 
-    joints: dict[str, object] = {}
+    joints: dict[str, dict[str, Any]] = {}
     for joint, m in model.items():
         side = "Right" if joint.endswith("Right") else "Left" if joint.endswith("Left") else None
         if side is None:

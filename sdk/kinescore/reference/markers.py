@@ -84,9 +84,9 @@ def _read_text(path: Path) -> str:
                 return handle.read()
         return path.read_text(encoding="ascii")
     except FileNotFoundError:
-        raise MarkerFileError(path, "no such file") from None
+        raise MarkerFileError(str(path), "no such file") from None
     except (OSError, UnicodeDecodeError, EOFError) as exc:
-        raise MarkerFileError(path, f"cannot read the file as (gzipped) ASCII text: {exc}") from None
+        raise MarkerFileError(str(path), f"cannot read the file as (gzipped) ASCII text: {exc}") from None
 
 
 def parse_vicon_markers(text: str, source: str = "<text>") -> np.ndarray:

@@ -62,6 +62,7 @@ def place_body(model: BodyModel, subject: Subject, traj: Trajectories) -> np.nda
             if not traj.walking[k]:
                 anchors = ankles + shift
         else:
+            assert anchors is not None  # set at the rest spot, or by the first frame of the walk
             legs = np.flatnonzero(traj.stance[k]) if traj.stance[k].any() else np.arange(2)
             shift = (anchors[legs] - ankles[legs]).mean(axis=0)
         p[[i_tx, i_ty, i_tz]] = shift

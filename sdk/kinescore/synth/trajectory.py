@@ -285,7 +285,7 @@ def coordinate_trajectories(
             degrees[:, model.index("hip_adduction_r")] -= values
             degrees[:, model.index("hip_adduction_l")] += values
 
-    walk_z = None
+    walk_z: np.ndarray | None = None
     walking = np.zeros(n, dtype=bool)
     if plan.walk_end_s is not None and plan.settle_end_s is not None:
         walk_start_fade = plan.walk_end_s - WALK_SETTLE_S
@@ -307,13 +307,13 @@ def coordinate_trajectories(
         travelled = np.cumsum(speed * dt)
         walk_z = plan.walk_direction * (travelled - travelled[-1])
         walking = times < plan.walk_end_s
-    rest = np.zeros(model.n_coords)
+    rest_coordinates = np.zeros(model.n_coords)
     for name, value in script.rest_pose.items():
-        rest[model.index(name)] = radians(value)
+        rest_coordinates[model.index(name)] = radians(value)
     coordinates = np.radians(degrees)
     rotations = model.rotation_mask
     coordinates[:, rotations] = np.clip(coordinates[:, rotations], model.lower[rotations], model.upper[rotations])
-    return Trajectories(coordinates, stance, walk_z, walking, rest)
+    return Trajectories(coordinates, stance, walk_z, walking, rest_coordinates)
 
 
 def rom_by_coordinate(

@@ -35,8 +35,11 @@ def query_json(
     )
     out = []
     for reply in replies:
-        result = reply.ok if reply.ok is not None else reply.err
-        out.append((reply.ok is not None, json.loads(result.payload.to_bytes())))
+        ok, err = reply.ok, reply.err
+        result = ok if ok is not None else err
+        if result is None:  # a reply is either a sample or an error; zenoh's types allow neither
+            continue
+        out.append((ok is not None, json.loads(result.payload.to_bytes())))
     return out
 
 

@@ -89,7 +89,7 @@ class TerminalClient:
         frame = json.loads(sample.payload.to_bytes())
         joint = next(iter(self.target_rom), None)
         angle = frame["angles_deg"].get(joint) if joint else None
-        if angle is None:
+        if joint is None or angle is None:
             return
         line = f"\r\x1b[2K  {'now':<12} {bar(angle / self.target_rom[joint])} {joint} {angle:5.1f}°  {self._progress}"
         with self._lock:

@@ -95,7 +95,8 @@ def run_scripted_sensor(
     with open_session(zenoh_config(mode, connect=[endpoint])) as zsession:  # type: ignore[arg-type]
         publisher = sensor_publisher(zsession, sensor_id)
         deadline = time.monotonic() + wait_for_subscriber_s
-        while not publisher.matching_status.matching and time.monotonic() < deadline:
+        # zenoh's stub types matching_status as bool; at run time it is a MatchingStatus.
+        while not publisher.matching_status.matching and time.monotonic() < deadline:  # type: ignore[attr-defined]
             time.sleep(0.01)
         sent = publish_frames(publisher, frames, rate_hz)
         publisher.undeclare()

@@ -15,6 +15,7 @@ action; brief false detections lose). A frame without that body is all NOT_TRACK
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -87,6 +88,11 @@ class _Cursor:
         return number, value
 
 
+def _always(text: str) -> Callable[[int], str]:
+    """A column namer for one value: the same text whatever joint index it is asked about."""
+    return lambda _: text
+
+
 def _read_body(cursor: _Cursor, frame: int, body: int) -> _Body:
     where = f"frame {frame + 1}, body {body + 1}"
     number, fields = cursor.next_fields(f"the body line of {where}")
@@ -109,9 +115,8 @@ def _read_body(cursor: _Cursor, frame: int, body: int) -> _Body:
             for k, token in enumerate(fields)
         ]
         positions[joint] = values[:3]
-        states[joint] = tracking_from_numbers(
-            cursor.source, np.array([[values[11]]]), [number], lambda j, n=name: f"{where}, joint {n} trackingState"
-        )[0, 0]
+        column = _always(f"{where}, joint {name} trackingState")
+        states[joint] = tracking_from_numbers(cursor.source, np.array([[values[11]]]), [number], column)[0, 0]
     return _Body(body_id, positions, states.astype(np.int8))
 
 
