@@ -12,9 +12,16 @@ and the readers stay quick to start.
 from __future__ import annotations
 
 import importlib
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from kinescore.sensors import Frame, Recording, RecordingError, TrackingState, read_recording, write_jsonl
+
+if TYPE_CHECKING:  # what _LAZY imports at run time, spelled out for type checkers and IDEs
+    from kinescore.exercise import Profile, ProfileError, load_profile
+    from kinescore.filter import ConstrainedEKF, FilterTuning
+    from kinescore.model import BodyModel
+    from kinescore.session import FrameResult, Session, SessionStatus, SessionSummary
+    from kinescore.synth import synthesize
 
 __version__ = "0.1.0"
 
