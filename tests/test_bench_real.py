@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kinescore.bench import real
+from kinescore.bench import real, real_files, real_judge, real_sessions
 from kinescore.exercise import load_profile
 from kinescore.model import BodyModel
 
@@ -19,28 +19,31 @@ DATA = Path(__file__).parent / "data" / "uiprmd_bench"
 def files():
     profile = load_profile("shoulder_scaption")
     model = BodyModel(profile.tuning.model_variant)
-    reps = [real.load_file(DATA, "m10", 1, r, False, profile, model) for r in real.available(DATA, "m10", 1, False)]
+    reps = [
+        real_files.load_file(DATA, "m10", 1, r, False, profile, model)
+        for r in real_files.available(DATA, "m10", 1, False)
+    ]
     return profile, model, reps
 
 
 def test_leading_still_counts_frames_before_any_centre_moves():
     centres = np.zeros((10, 15, 3))
     centres[6:, 3, 1] = 0.05  # one centre moves 5 cm at frame 6
-    assert real.leading_still(centres) == 6
-    assert real.leading_still(np.zeros((4, 15, 3))) == 4
+    assert real_files.leading_still(centres) == 6
+    assert real_files.leading_still(np.zeros((4, 15, 3))) == 4
 
 
 def test_ping_pong_plays_frames_forwards_and_back_without_a_jump():
-    out = real._ping_pong(np.arange(3), 8)
+    out = real_sessions._ping_pong(np.arange(3), 8)
     assert out.tolist() == [0, 1, 2, 1, 0, 1, 2, 1]
     assert np.all(np.abs(np.diff(out)) <= 1)
 
 
 def test_roc_auc_counts_ties_half():
-    assert real.roc_auc([3, 4], [1, 2]) == 1.0
-    assert real.roc_auc([1], [1]) == 0.5
-    assert real.roc_auc([1, 2], [3]) == 0.0
-    assert real.roc_auc([], [1]) is None
+    assert real_judge.roc_auc([3, 4], [1, 2]) == 1.0
+    assert real_judge.roc_auc([1], [1]) == 0.5
+    assert real_judge.roc_auc([1, 2], [3]) == 0.0
+    assert real_judge.roc_auc([], [1]) is None
 
 
 def test_the_files_say_which_arm_moved_and_have_a_still_opening(files):
@@ -53,14 +56,14 @@ def test_the_files_say_which_arm_moved_and_have_a_still_opening(files):
 def test_sessions_keep_the_recorded_frames_and_truth_spans(files):
     _, _, reps = files
     rng = np.random.default_rng(0)
-    plain = real.build("back_to_back", reps, real.plan("back_to_back", reps, rng), "kinect")
+    plain = real_sessions.build("back_to_back", reps, real_sessions.plan("back_to_back", reps, rng), "kinect")
     assert len(plain.times) == sum(f.kinect.n for f in reps)
     assert np.allclose(np.diff(plain.times), 1 / 30)
     assert np.array_equal(plain.centres[: reps[0].kinect.n], reps[0].kinect.centres, equal_nan=True)
-    held = real.build("hold", reps, real.plan("hold", reps, rng), "kinect")
+    held = real_sessions.build("hold", reps, real_sessions.plan("hold", reps, rng), "kinect")
     extra = [(b.t_end - b.t_start) - (a.t_end - a.t_start) for a, b in zip(plain.truth, held.truth, strict=True)]
-    assert all(real.HOLD_S[0] - 0.1 <= e <= real.HOLD_S[1] + 0.1 for e in extra)
-    cut = real.build("mid_start", reps, real.plan("mid_start", reps, rng), "kinect")
+    assert all(real_sessions.HOLD_S[0] - 0.1 <= e <= real_sessions.HOLD_S[1] + 0.1 for e in extra)
+    cut = real_sessions.build("mid_start", reps, real_sessions.plan("mid_start", reps, rng), "kinect")
     assert [t.counts for t in cut.truth] == [False, True, True]
 
 

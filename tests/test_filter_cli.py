@@ -7,11 +7,12 @@ import csv
 import numpy as np
 
 from kinescore.cli import main
-from kinescore.filter.bench import synthetic_session
 from kinescore.model import BodyModel
 from kinescore.sensors import Frame, Recording, write_jsonl
 from kinescore.sensors.kinect import N_KINECT_JOINTS, TrackingState
 from kinescore.sensors.mapping import KINECT_OF_CENTRE, model_to_camera
+
+from conftest import synthetic_session
 
 
 def kinect_frames(model: BodyModel, n: int) -> tuple[list[Frame], np.ndarray]:

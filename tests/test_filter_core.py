@@ -9,9 +9,10 @@ from scipy.linalg import cho_factor
 from threadpoolctl import threadpool_limits
 
 from kinescore.filter import Bounds, ConstrainedEKF, FilterTuning, FrameOrderError, restricted_gain
-from kinescore.filter.bench import synthetic_session
 from kinescore.model import BodyModel
 from kinescore.sensors import TrackingState
+
+from conftest import synthetic_session
 
 WIDE = 1e3
 

@@ -7,9 +7,10 @@ import pytest
 from threadpoolctl import threadpool_limits
 
 from kinescore.filter import ConstrainedEKF
-from kinescore.filter.bench import synthetic_session
 from kinescore.filter.smoother import smooth_outputs
 from kinescore.model import BodyModel
+
+from conftest import synthetic_session
 
 WELL_OBSERVED = ("knee_angle_r", "knee_angle_l", "arm_flex_r", "elbow_flex_r", "elbow_flex_l", "pelvis_ty")
 

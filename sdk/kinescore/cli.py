@@ -17,11 +17,12 @@ COMMANDS: dict[str, str] = {
     "demo": "kinescore.transport.demo",
     "convert": "kinescore.sensors.cli",
     "filter": "kinescore.filter.cli",
-    "bench": "kinescore.bench.real",  # the filter's bench command, plus `latency` and `real`
+    "bench": "kinescore.bench.cli",
     "profiles": "kinescore.exercise.cli",
     "analyze": "kinescore.session.cli",
     "report": "kinescore.session.cli",
     "serve": "kinescore.transport.serve",
+    "replay": "kinescore.transport.replay",
     "schema": "kinescore.transport.schema",
     "tune": "kinescore.tuning.cli",
     "evaluate": "kinescore.evaluation.cli",

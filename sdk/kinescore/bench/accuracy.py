@@ -1,4 +1,4 @@
-"""Accuracy benchmark of the filter on scripted sessions: `kinescore bench accuracy [--json] [--markdown PATH]`.
+"""`kinescore bench accuracy [--json] [--markdown PATH]`: the filter's accuracy on scripted sessions.
 
 The four tasks of the paper (squat with lateral arms, stepping, sagittal and frontal trunk tilt),
 three seeds each, are synthesised by `kinescore.synth` (scripted truth + simulated Kinect v2 with the
@@ -6,8 +6,7 @@ paper's noise preset) and estimated by five methods: (a) angles computed geometr
 raw joint centres, (b) the one-frame kinematic fit (every 3rd frame, warm-started, to keep the run
 short), (c) the EKF without constraints, (d) the CEKF, (e) the CEKF with the RTS smoother. RMSD (°)
 and Pearson CC are computed per joint of interest (the paper's Table 1), plus the segment-length
-error after 2 s. The model variants are compared on (d) and (e). This module is a benchmark: the
-pipeline never imports it (kinescore.synth is imported only when it runs).
+error after 2 s. The model variants are compared on (d) and (e).
 """
 
 from __future__ import annotations
@@ -22,6 +21,7 @@ from kinescore.model import DEFAULT_VARIANT, MODEL_VARIANTS, THETA_ALIASES, Body
 from kinescore.model.geometric import geometric_parameters
 from kinescore.model.ik import fit_frame
 from kinescore.sensors import recording_measurement
+from kinescore.synth import synthesize
 
 
 def _thetas(*numbers: int) -> tuple[str, ...]:
@@ -86,15 +86,13 @@ def _estimates(model: BodyModel, result, methods: tuple[str, ...]) -> dict[str, 
             continue
         run = filter_frames(frames, model, smooth=smooth, constrained=constrained)
         times = {f.t: i for i, f in enumerate(frames)}
-        rows = np.array([times[o.t] for o in run.outputs], dtype=int)
-        out[name] = Estimate(rows, np.array([o.params for o in run.outputs]))
+        run_rows = np.array([times[o.t] for o in run.outputs], dtype=int)
+        out[name] = Estimate(run_rows, np.array([o.params for o in run.outputs]))
     return out
 
 
 def evaluate_variant(variant: str, methods: tuple[str, ...], tasks: dict[str, tuple[str, ...]] = TASKS) -> dict:
     """Per method: RMSD/CC per (task, joint) averaged over seeds, their means, the length error."""
-    from kinescore.synth import synthesize
-
     model = BodyModel(variant)
     per: dict[str, dict[str, dict[str, list[tuple[float, float]]]]] = {m: {} for m in methods}
     length_err: dict[str, list[float]] = {m: [] for m in methods}
@@ -125,8 +123,8 @@ def evaluate_variant(variant: str, methods: tuple[str, ...], tasks: dict[str, tu
             }
             for task, joints in per[method].items()
         }
-        rmsds = [cell["rmsd_deg"] for joints in cells.values() for cell in joints.values()]
-        ccs = [cell["cc"] for joints in cells.values() for cell in joints.values() if cell["cc"] is not None]
+        rmsds = [r for joints in cells.values() for cell in joints.values() if (r := cell["rmsd_deg"]) is not None]
+        ccs = [c for joints in cells.values() for cell in joints.values() if (c := cell["cc"]) is not None]
         summary["methods"][method] = {
             "label": METHODS[method],
             "mean_rmsd_deg": float(np.nanmean(rmsds)),
@@ -163,7 +161,7 @@ def markdown(result: dict, command: str) -> str:
     lines = [
         "# Accuracy on scripted sessions",
         "",
-        f"Made by `{command}` (kinescore.filter.accuracy): the paper's four tasks, seeds {list(SEEDS)}, "
+        f"Made by `{command}` (kinescore.bench.accuracy): the paper's four tasks, seeds {list(SEEDS)}, "
         f"{REPS} repetitions each (≥ 10 s), kinescore.synth with the `paper` noise preset; model variant "
         f"`{main['variant']}`. RMSD in degrees, Pearson CC, per joint of interest of the paper's Table 1, "
         "averaged over the seeds; the one-frame fit is evaluated on every 3rd frame. Length error: mean "

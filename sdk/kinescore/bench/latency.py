@@ -10,13 +10,10 @@ sensors and the game: it publishes scripted frames at 30 Hz and subscribes to th
   keeps up rather than building a backlog. Spikes that recover (several sessions re-initialising their
   filter at once) show in p99 and max, which are reported too. The highest sustained level is reported.
 Figures are printed, not asserted: they depend on the machine and on everything else running on it.
-The `bench` command is the filter step's (`bench speed`); this module adds `latency` to it.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
 import subprocess
 import sys
@@ -28,13 +25,13 @@ import numpy as np
 import orjson
 import zenoh
 
+from kinescore.bench import RAMP
 from kinescore.messages import encode_sensor_frame
 from kinescore.transport import keys
 from kinescore.transport.client import start_session, stop_session
 from kinescore.transport.config import free_port, open_session, zenoh_config
 from kinescore.transport.sensor import scripted_frames, sensor_publisher
 
-RAMP = (10, 20, 30, 40, 50, 60, 70, 80, 100, 120, 150, 200)
 EXERCISE = "deep_squat"
 MANY_REPS = 10_000  # the set never completes during a bench
 STAGGER = 37  # frames between the starting points of two sensors' replays ...
@@ -116,7 +113,7 @@ def _stream(
     return sent
 
 
-def _summary(latencies: np.ndarray, missing: int) -> dict[str, float | int]:
+def _summary(latencies: np.ndarray, missing: int) -> dict[str, float | int | None]:
     """Percentiles of the latencies; `not_received`: frames without a result (lost, or still queued)."""
     if latencies.size == 0:
         return {"p50_ms": float("nan"), "p99_ms": float("nan"), "max_ms": float("nan"), "not_received": missing}
@@ -195,50 +192,3 @@ def bench_latency(
 def _say(log: Any, text: str) -> None:
     if log is not None:
         print(text, file=log, flush=True)
-
-
-def register_latency(bench_parser: argparse.ArgumentParser) -> None:
-    """Add `latency` to the `bench` command's choices and its options."""
-    which = next(a for a in bench_parser._actions if a.dest == "which")  # argparse has no public API for this
-    which.choices = [*which.choices, "latency"]  # type: ignore[misc]
-    group = bench_parser.add_argument_group("latency")
-    group.add_argument("--rate", type=float, default=30.0, help="latency: frames per second per sensor (default 30)")
-    group.add_argument("--ramp", default=",".join(map(str, RAMP)), help="latency: session counts to try, in order")
-    group.add_argument("--step-s", type=float, default=5.0, help="latency: seconds per ramp level (default 5)")
-    group.add_argument(
-        "--behind-ms", type=float, default=100.0, help="latency: median latency at a level's end above this = behind"
-    )
-    group.add_argument("--threads", type=int, default=None, help="latency: the service's frame threads (its default)")
-    group.add_argument("--skip-single", action="store_true", help="latency: only the ramp")
-    delegate = bench_parser.get_default("func")
-
-    def run(args: argparse.Namespace) -> int:
-        if args.which != "latency":
-            return delegate(args)
-        ramp = tuple(int(n) for n in str(args.ramp).split(",") if n.strip())
-        result = bench_latency(
-            args.frames,
-            args.rate,
-            ramp,
-            args.step_s,
-            args.behind_ms,
-            args.skip_single,
-            log=sys.stderr,
-            threads=args.threads,
-        )
-        if args.json:
-            print(json.dumps(result))
-        else:
-            for key, value in result.items():
-                print(f"{key:20s} {value}")
-        return 0
-
-    bench_parser.set_defaults(func=run)
-
-
-def register(subparsers: argparse._SubParsersAction) -> None:
-    """The filter step's `bench` command, with `latency` added."""
-    from kinescore.filter.bench import register as register_filter_bench
-
-    register_filter_bench(subparsers)
-    register_latency(subparsers.choices["bench"])

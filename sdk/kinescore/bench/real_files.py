@@ -1,0 +1,187 @@
+"""The UI-PRMD repetition files of `kinescore bench real`: each file's Kinect and Vicon frames, the
+geometric angles the detector is fed, its leading still frames and its peak, and the Vicon ROM of
+the primary joints that tells which side moved (kinescore.bench.real has the whole method)."""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from kinescore.exercise import Profile
+from kinescore.exercise.derived import all_derived_angles
+from kinescore.exercise.scoring import targets_for_side
+from kinescore.exercise.signal import Signal
+from kinescore.model import BodyModel
+from kinescore.model.geometric import geometric_parameters
+from kinescore.reference.three_point import angle_between, three_point_angles
+from kinescore.reference.vicon_angles import VICON_ANGLE_COLUMNS, read_vicon_angles
+from kinescore.sensors import read_recording, recording_measurement
+from kinescore.sensors.mapping import MODEL_JOINT_CENTRES
+
+KINECT_RATE_HZ = 30.0
+STILL_M = 0.03  # a joint centre within 3 cm of its first position: still (Kinect noise is 1-2 cm)
+SIDE_RATIO = 1.5
+FOLDERS = {False: "Segmented Movements", True: "Incorrect Segmented Movements"}
+_C = {name: i for i, name in enumerate(MODEL_JOINT_CENTRES)}
+
+
+@dataclass(eq=False)
+class Source:
+    """One device's view of one repetition file: frames, rate, and the angles the detector is fed."""
+
+    rate: float
+    centres: np.ndarray  # (n, 15, 3) model frame
+    states: np.ndarray  # (n, 15)
+    geometric: np.ndarray  # (n, n_params) geometric parameters of the centres
+    still: int = 0  # leading still frames
+    peak: int = 0  # frame of the profile signal's peak
+
+    @property
+    def n(self) -> int:
+        return len(self.centres)
+
+
+@dataclass(eq=False)
+class RepFile:
+    """One UI-PRMD repetition: its Kinect and Vicon sources and the Vicon ROM of the primary joints."""
+
+    name: str
+    incorrect: bool
+    kinect: Source
+    vicon: Source
+    vicon_rom: dict[str, float]  # deg, by joint: Vicon/Angles where mapped, else three-point
+    kinect_geometric_rom: dict[str, float]  # deg
+    side: str  # "right", "left" or "both": the limb that moved
+
+
+def _paths(root: Path, movement: str, subject: int, rep: int, incorrect: bool) -> dict[str, Path]:
+    folder = root / FOLDERS[incorrect]
+    suffix = "_inc" if incorrect else ""
+    stem = f"{movement}_s{subject:02d}_e{rep:02d}"
+    out = {}
+    for key, sub, kind in (
+        ("kinect", "Kinect/Positions", "positions"),
+        ("vicon", "Vicon/Positions", "positions"),
+        ("angles", "Vicon/Angles", "angles"),
+    ):
+        for ext in (".txt.gz", ".txt"):
+            path = folder / sub / f"{stem}_{kind}{suffix}{ext}"
+            if path.is_file():
+                out[key] = path
+                break
+    return out
+
+
+def available(root: Path, movement: str, subject: int, incorrect: bool) -> list[int]:
+    """Repetition numbers with Kinect and Vicon positions under root."""
+    folder = root / FOLDERS[incorrect] / "Kinect" / "Positions"
+    if not folder.is_dir():
+        return []
+    pattern = re.compile(rf"{movement}_s{subject:02d}_e(\d\d)_positions{'_inc' if incorrect else ''}\.txt(\.gz)?")
+    reps = sorted({int(m.group(1)) for p in folder.iterdir() if (m := pattern.fullmatch(p.name))})
+    return [r for r in reps if {"kinect", "vicon"} <= set(_paths(root, movement, subject, r, incorrect))]
+
+
+def leading_still(centres: np.ndarray, threshold_m: float = STILL_M) -> int:
+    """How many leading frames keep every joint centre within threshold of its first position."""
+    moved = np.nanmax(np.linalg.norm(centres - centres[:1], axis=-1), axis=1)
+    beyond = np.flatnonzero(~(moved <= threshold_m))
+    return int(beyond[0]) if beyond.size else len(centres)
+
+
+def angle_series(model: BodyModel, params: np.ndarray, names: Iterable[str]) -> dict[str, np.ndarray]:
+    """(n,) radians per name, coordinates and derived angles, from (n, n_params) parameters."""
+    coords = model.coordinate_names
+    out = {}
+    for name in names:
+        if name in coords:
+            out[name] = params[:, coords.index(name)]
+        else:
+            out[name] = np.array(
+                [all_derived_angles(dict(zip(coords, row, strict=False)), (name,))[name] for row in params]
+            )
+    return out
+
+
+def _three_point(centres: np.ndarray) -> dict[str, np.ndarray]:
+    angles = three_point_angles(centres)
+    down = centres[:, _C["SpineBase"]] - centres[:, _C["SpineShoulder"]]
+    for side, suffix in (("Right", "r"), ("Left", "l")):
+        forearm = centres[:, _C[f"Wrist{side}"]] - centres[:, _C[f"Elbow{side}"]]
+        angles[f"forearm_elevation_{suffix}"] = angle_between(forearm, down)
+    return angles
+
+
+def _rom(values: np.ndarray) -> float:
+    finite = values[np.isfinite(values)]
+    return float(np.degrees(np.ptp(finite))) if finite.size else math.nan
+
+
+def primary_pair(profile: Profile) -> tuple[str, str]:
+    """The primary joint of each side: the first target joint of the right side and of the left side."""
+    exercise = profile.exercise
+    right = next(iter(targets_for_side(exercise, "right")))
+    left = next(iter(targets_for_side(exercise, "left")))
+    return right, left
+
+
+def _source(model: BodyModel, centres: np.ndarray, states: np.ndarray, rate: float, signal: Callable) -> Source:
+    geometric = np.stack([geometric_parameters(model, frame) for frame in centres])
+    source = Source(rate, centres, states, geometric, still=leading_still(centres))
+    values = np.asarray(signal(geometric), dtype=float)
+    width = max(1, int(round(0.2 * rate)))
+    smooth = np.convolve(np.nan_to_num(values, nan=-np.inf), np.ones(width) / width, mode="same")
+    source.peak = int(np.argmax(smooth))
+    return source
+
+
+def load_file(
+    root: Path, movement: str, subject: int, rep: int, incorrect: bool, profile: Profile, model: BodyModel
+) -> RepFile:
+    paths = _paths(root, movement, subject, rep, incorrect)
+    recording = read_recording(paths["kinect"], format="uiprmd")
+    _, k_centres, k_states = recording_measurement(recording.frames)
+    from kinescore.reference.angles import vicon_reference_centres
+
+    v_centres, v_rate = vicon_reference_centres(str(paths["vicon"]))
+    v_states = np.full(v_centres.shape[:2], 2, dtype=np.int8)
+    right, left = primary_pair(profile)
+    names = list(dict.fromkeys(profile.exercise.coordinates_used() | {right, left}))
+    signal = _signal_function(profile, model, names)
+    kinect = _source(model, k_centres, k_states, float(recording.rate_hz or KINECT_RATE_HZ), signal)
+    vicon = _source(model, v_centres, v_states, float(v_rate), signal)
+    three_point = _three_point(v_centres)
+    lab = read_vicon_angles(paths["angles"]) if "angles" in paths else {}
+    vicon_rom = {}
+    for joint in (right, left):
+        if joint in VICON_ANGLE_COLUMNS and joint in lab:
+            vicon_rom[joint] = _rom(lab[joint])
+        elif joint in three_point:
+            vicon_rom[joint] = _rom(three_point[joint])
+    geometric = angle_series(model, kinect.geometric, (right, left))
+    kinect_rom = {j: _rom(v) for j, v in geometric.items()}
+    r_rom, l_rom = vicon_rom.get(right, math.nan), vicon_rom.get(left, math.nan)
+    if r_rom > SIDE_RATIO * l_rom:
+        side = "right"
+    elif l_rom > SIDE_RATIO * r_rom:
+        side = "left"
+    else:
+        side = "both"
+    name = f"{movement}_s{subject:02d}_e{rep:02d}{'_inc' if incorrect else ''}"
+    return RepFile(name, incorrect, kinect, vicon, vicon_rom, kinect_rom, side)
+
+
+def _signal_function(profile: Profile, model: BodyModel, names: Sequence[str]) -> Callable[[np.ndarray], np.ndarray]:
+    """The profile's signal on (n, n_params) parameters: the larger of its sides' signals, frame by frame."""
+    signals = [Signal(profile.exercise.signal(side)) for side in profile.exercise.repetition.signals]
+
+    def evaluate(params: np.ndarray) -> np.ndarray:
+        angles = angle_series(model, params, names)
+        return np.nanmax(np.stack([np.asarray(s(angles), dtype=float) for s in signals]), axis=0)
+
+    return evaluate

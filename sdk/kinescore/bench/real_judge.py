@@ -1,0 +1,169 @@
+"""Judging `kinescore bench real`'s sessions: the detector run on a session's angles, its repetitions
+matched to the truth spans (exact count, sides, counted in a rest, ROM against Vicon, event delay), and
+the scores of correct against incorrect repetitions (ROC AUC, false alarms)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from kinescore.bench.real_files import primary_pair
+from kinescore.bench.real_sessions import Built, Truth
+from kinescore.exercise import Profile, RepCompleted, RepetitionDetector
+from kinescore.exercise.events import Event
+from kinescore.model import BodyModel
+
+
+def run_detector(profile: Profile, model: BodyModel, times: np.ndarray, params: np.ndarray) -> list[Event]:
+    """Every event of the detector fed (n, n_params) parameters (NaN rows: no estimate) at `times`."""
+    detector = RepetitionDetector(profile)
+    names = model.coordinate_names
+    events: list[Event] = []
+    for t, row in zip(times, params, strict=True):
+        valid = bool(np.isfinite(row[: model.n_coords]).all())
+        angles = dict(zip(names, row.tolist(), strict=False)) if valid else {}
+        events.extend(detector.update(float(t), angles, valid=valid))
+    events.extend(detector.finish(float(times[-1]) if len(times) else None))
+    return events
+
+
+def cekf_params(profile: Profile, model: BodyModel, times, centres, states) -> np.ndarray:
+    from kinescore.filter.run import filter_measurements
+    from kinescore.session import filter_tuning
+
+    return filter_measurements(model, filter_tuning(profile.tuning), times, centres, states)
+
+
+def _overlap(rep: RepCompleted, truth: Truth) -> float:
+    return max(0.0, min(rep.t_end, truth.t_end) - max(rep.t_start, truth.t_start))
+
+
+@dataclass
+class Judged:
+    exact: bool
+    sides_right: bool
+    in_rest: int
+    reported: int
+    counted: int
+    expected: int
+    rom: list[dict[str, Any]] = field(default_factory=list)  # joint (str), rom, vicon, geometric (deg)
+    delays: list[float] = field(default_factory=list)
+    sides_seen: list[str] = field(default_factory=list)
+    events: Sequence[str] = field(default_factory=list)
+
+
+def judge(profile: Profile, built: Built, events: Sequence[Event]) -> Judged:
+    reps = [e for e in events if isinstance(e, RepCompleted)]
+    others = sorted({e.type for e in events if e.type not in ("rep_completed", "rep_started", "set_completed")})
+    matched: dict[int, list[RepCompleted]] = {i: [] for i in range(len(built.truth))}
+    unmatched_counted = 0
+    for rep in reps:
+        overlaps = [_overlap(rep, truth) for truth in built.truth]
+        best = int(np.argmax(overlaps)) if overlaps else -1
+        if best < 0 or overlaps[best] <= 0:
+            unmatched_counted += int(not rep.partial)
+            continue
+        matched[best].append(rep)
+    exact = unmatched_counted == 0
+    sides_right = True
+    rom: list[dict[str, Any]] = []
+    right, left = primary_pair(profile)
+    mode = profile.exercise.sides
+    for i, truth in enumerate(built.truth):
+        found = matched[i]
+        counted = [r for r in found if not r.partial]
+        if truth.counts:
+            exact &= len(found) == 1 and (truth.file.incorrect or len(counted) == 1)
+        else:
+            exact &= len(counted) == 0 and len(found) <= 1
+        for rep in counted:
+            expected_side = truth.file.side if mode == "alternating" else mode
+            sides_right &= rep.side == expected_side or (mode == "alternating" and truth.file.side == "both")
+            if truth.file.incorrect or not truth.counts:
+                continue
+            joints = (right, left) if truth.file.side == "both" else (right if truth.file.side == "right" else left,)
+            for joint in joints:
+                if joint in rep.rom and joint in truth.file.vicon_rom:
+                    rom.append(
+                        {
+                            "joint": joint,
+                            "rom": rep.rom[joint],
+                            "vicon": truth.file.vicon_rom[joint],
+                            "geometric": truth.file.kinect_geometric_rom.get(joint, math.nan),
+                        }
+                    )
+    in_rest = sum(1 for r in reps if not r.partial and any(a <= r.t_peak <= b for a, b in built.rests))
+    return Judged(
+        exact=bool(exact),
+        sides_right=bool(sides_right),
+        in_rest=in_rest,
+        reported=len(reps),
+        counted=sum(not r.partial for r in reps),
+        expected=sum(t.counts for t in built.truth),
+        rom=rom,
+        delays=[r.t - r.t_end for r in reps if not r.partial],
+        sides_seen=[r.side for r in reps if not r.partial],
+        events=others,
+    )
+
+
+def _stats(values: Sequence[float]) -> dict[str, float | int | None]:
+    a = np.abs(np.asarray([v for v in values if math.isfinite(v)], dtype=float))
+    if a.size == 0:
+        return {"n": 0, "median": None, "p90": None}
+    return {"n": int(a.size), "median": round(float(np.median(a)), 2), "p90": round(float(np.percentile(a, 90)), 2)}
+
+
+SCORE_PARTS = ("total", "rom", "tempo", "symmetry", "hold", "penalty")
+
+
+def _score_parts(rep: RepCompleted | None) -> dict[str, Any]:
+    """A repetition's score and its parts (0-100), the compensation points taken off as 'penalty' (negated,
+    so that higher is better for every part); all None when no repetition was found (scored as 0 total)."""
+    if rep is None:
+        return {name: None for name in SCORE_PARTS} | {"flags": None}
+    score = rep.score
+    return {
+        "total": score.total,
+        "rom": score.rom,
+        "tempo": score.tempo,
+        "symmetry": score.symmetry,
+        "hold": score.hold,
+        "penalty": -sum(p.points for p in score.penalties),
+        "flags": [p.name for p in score.penalties],
+    }
+
+
+def roc_auc(positive: Sequence[float], negative: Sequence[float]) -> float | None:
+    """P(a positive scores above a negative), ties counting half (Mann-Whitney U / (n_pos n_neg))."""
+    if not positive or not negative:
+        return None
+    pos, neg = np.asarray(positive, dtype=float)[:, None], np.asarray(negative, dtype=float)[None, :]
+    return float(np.mean((pos > neg) + 0.5 * (pos == neg)))
+
+
+def _part(score: dict, part: str) -> float | None:
+    return 0.0 if score["total"] is None else score[part]
+
+
+def score_validation(segmented: Sequence[dict]) -> dict:
+    """Correct against incorrect segmented repetitions: ROC AUC of the total and of each part (a file
+    without a repetition scores 0 total), and how often a correct repetition is flagged with a
+    compensation (false alarms, per compensation and any)."""
+    correct = [s["score"] for s in segmented if not s["incorrect"]]
+    wrong = [s["score"] for s in segmented if s["incorrect"]]
+    out: dict = {"n_correct": len(correct), "n_incorrect": len(wrong), "auc": {}}
+    for part in SCORE_PARTS:
+        a = [v for sc in correct if (v := _part(sc, part)) is not None]
+        b = [v for sc in wrong if (v := _part(sc, part)) is not None]
+        auc = roc_auc(a, b)
+        out["auc"][part] = None if auc is None else round(auc, 3)
+    flagged = [sc["flags"] for sc in correct if sc["flags"] is not None]
+    names = sorted({n for flags in flagged for n in flags})
+    out["false_alarm_any"] = round(sum(bool(f) for f in flagged) / len(flagged), 3) if flagged else None
+    out["false_alarm"] = {n: round(sum(n in f for f in flagged) / len(flagged), 3) for n in names}
+    return out

@@ -1,0 +1,44 @@
+"""`kinescore bench`: speed, accuracy, latency and real are argparse sub-commands, each with its own
+options, and the speed bench reports every figure it promises."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from kinescore.cli import build_parser, main
+
+
+def test_each_bench_is_a_subcommand_with_its_own_options() -> None:
+    parser = build_parser(["bench"])
+    latency = parser.parse_args(["bench", "latency", "--ramp", "1,2", "--skip-single"])
+    assert (latency.which, latency.ramp, latency.skip_single) == ("latency", "1,2", True)
+    real = parser.parse_args(["bench", "real", "--data", "x", "--json"])
+    assert (real.which, real.json) == ("real", True)
+    assert parser.parse_args(["bench", "real", "--json", "out.json"]).json == "out.json"
+    assert parser.parse_args(["bench", "accuracy", "--markdown", "a.md"]).markdown == "a.md"
+    with pytest.raises(SystemExit):  # an option of another bench
+        parser.parse_args(["bench", "speed", "--ramp", "1"])
+    with pytest.raises(SystemExit):  # no bench named
+        parser.parse_args(["bench"])
+
+
+def test_bench_speed_reports_both_filters_per_frame(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "speed", "--frames", "20", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["frames"] == 20 and result["input"].startswith("synth")
+    assert result["cekf_us_per_frame"] > 0 and result["filterpy_us_per_frame"] > 0
+    assert result["speedup"] == pytest.approx(result["filterpy_us_per_frame"] / result["cekf_us_per_frame"], rel=0.02)
+    assert {"cekf_cpu_us_per_frame", "filterpy_cpu_us_per_frame", "variant", "n_state", "load_average_1min"} <= set(
+        result
+    )
+
+
+@pytest.mark.parametrize(
+    ("argv", "named"), [(["speed", "--frames", "0"], "--frames"), (["latency", "--ramp", "a"], "--ramp")]
+)
+def test_a_bad_bench_option_is_one_clear_line(capsys: pytest.CaptureFixture[str], argv: list[str], named: str) -> None:
+    assert main(["bench", *argv]) == 2
+    err = capsys.readouterr().err
+    assert named in err and "Traceback" not in err
