@@ -18,6 +18,7 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
+import numpy as np
 import pytest
 import zenoh
 
@@ -170,3 +171,53 @@ def test_example_client_prints_a_line_per_repetition(serve: Serve, squat_frames:
     assert summary.state == "finished" and len(expected) >= 1
     assert printed == expected
     assert f"sess-1  finished  {summary.counted}/2 reps" in out.splitlines()
+
+
+def test_replay_feeds_serve_and_the_game_client_prints_every_repetition(serve: Serve, tmp_path: Path) -> None:
+    """The README's flow with the repo alone: serve, the example client, and `kinescore replay` of a recording."""
+    from kinescore import Session, read_recording, synthesize, write_jsonl
+
+    recording_path = tmp_path / "squats.jsonl"
+    write_jsonl(synthesize("deep_squat", reps=2, seed=5).recording, recording_path)
+    client, listening = start_client(
+        [sys.executable, str(REPO / "examples" / "game_client.py"), "--connect", serve.endpoint, "--sessions", "1"]
+    )
+    assert listening.wait(20), "the client did not start"
+    replay = subprocess.run(
+        [sys.executable, "-m", "kinescore", "replay", str(recording_path), "--sensor", "kinect"]
+        + ["--rate", "300", "--connect", serve.endpoint, "--mode", "peer"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert replay.returncode == 0, replay.stderr
+    frames = read_recording(recording_path).frames
+    assert f"sent {len(frames)} frames" in replay.stderr
+    with open_session(zenoh_config("peer", connect=[serve.endpoint])) as game:
+        # The service finishes a session when its set is done (2 repetitions here), as the offline one says.
+        offline = Session("deep_squat", overrides=["reps=2"])
+        for frame in frames:
+            if offline.done:
+                break
+            offline.push(frame)
+        expected = offline.finish()
+        deadline = time.monotonic() + 10
+        while session_summaries(game, "sess-1")[0].frames < expected.frames and time.monotonic() < deadline:
+            time.sleep(0.05)
+        summary = session_summaries(game, "sess-1")[0]
+    out, _ = client.communicate(timeout=30)
+    assert summary.state == "finished" and summary.frames == expected.frames
+    assert [(r.index, r.side, r.partial) for r in summary.reps] == [(r.index, r.side, r.partial) for r in expected.reps]
+    assert summary.counted == expected.counted == 2
+    printed = [line for line in out.splitlines() if "  rep " in line]
+    assert len(printed) == len(summary.reps)
+
+
+def test_replay_loop_carries_the_times_on() -> None:
+    from kinescore.sensors.frame import Frame
+    from kinescore.transport.replay import looped
+
+    frames = [Frame(1.0 + k / 30, np.zeros((25, 3)), np.full(25, 2, dtype=np.int8)) for k in range(30)]
+    times = [f.t for f, _ in zip(looped(frames, 1 / 30, loop=True), range(95), strict=False)]
+    assert len(times) == 95 and all(b - a == pytest.approx(1 / 30) for a, b in zip(times, times[1:], strict=False))
+    assert [f.t for f in looped(frames, 1 / 30, loop=False)] == [f.t for f in frames]
