@@ -21,6 +21,7 @@ COMMANDS: dict[str, str] = {
     "profiles": "kinescore.exercise.cli",
     "analyze": "kinescore.session.cli",
     "report": "kinescore.session.cli",
+    "progress": "kinescore.session.cli",
     "serve": "kinescore.transport.serve",
     "replay": "kinescore.transport.replay",
     "schema": "kinescore.transport.schema",
