@@ -54,7 +54,7 @@ from kinescore.bench.real_sessions import build, plan
 from kinescore.exercise import RepCompleted, load_profile
 from kinescore.model import BodyModel
 from kinescore.sensors import read_recording, recording_measurement
-from kinescore.tuning.datasets import UIPRMD_MOVEMENTS
+from kinescore.sensors.readers.uiprmd_layout import UIPRMD_MOVEMENTS, uiprmd_movement
 
 
 def bench_movement(
@@ -68,7 +68,7 @@ def bench_movement(
 ) -> dict:
     """The bench of one exercise (its UI-PRMD movement) over the given subjects."""
     profile = load_profile(exercise)
-    movement = UIPRMD_MOVEMENTS[exercise]
+    movement = uiprmd_movement(exercise)
     model = BodyModel(profile.tuning.model_variant)
     rng = np.random.default_rng(seed)
     result: dict = {"exercise": exercise, "movement": movement, "sessions": [], "segmented": {}}

@@ -5,7 +5,6 @@ the primary joints that tells which side moved (kinescore.bench.real has the who
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,11 +21,11 @@ from kinescore.reference.three_point import angle_between, three_point_angles
 from kinescore.reference.vicon_angles import VICON_ANGLE_COLUMNS, read_vicon_angles
 from kinescore.sensors import read_recording, recording_measurement
 from kinescore.sensors.mapping import MODEL_JOINT_CENTRES
+from kinescore.sensors.readers.uiprmd_layout import Repetition, repetitions
 
 KINECT_RATE_HZ = 30.0
 STILL_M = 0.03  # a joint centre within 3 cm of its first position: still (Kinect noise is 1-2 cm)
 SIDE_RATIO = 1.5
-FOLDERS = {False: "Segmented Movements", True: "Incorrect Segmented Movements"}
 _C = {name: i for i, name in enumerate(MODEL_JOINT_CENTRES)}
 
 
@@ -59,32 +58,9 @@ class RepFile:
     side: str  # "right", "left" or "both": the limb that moved
 
 
-def _paths(root: Path, movement: str, subject: int, rep: int, incorrect: bool) -> dict[str, Path]:
-    folder = root / FOLDERS[incorrect]
-    suffix = "_inc" if incorrect else ""
-    stem = f"{movement}_s{subject:02d}_e{rep:02d}"
-    out = {}
-    for key, sub, kind in (
-        ("kinect", "Kinect/Positions", "positions"),
-        ("vicon", "Vicon/Positions", "positions"),
-        ("angles", "Vicon/Angles", "angles"),
-    ):
-        for ext in (".txt.gz", ".txt"):
-            path = folder / sub / f"{stem}_{kind}{suffix}{ext}"
-            if path.is_file():
-                out[key] = path
-                break
-    return out
-
-
 def available(root: Path, movement: str, subject: int, incorrect: bool) -> list[int]:
     """Repetition numbers with Kinect and Vicon positions under root."""
-    folder = root / FOLDERS[incorrect] / "Kinect" / "Positions"
-    if not folder.is_dir():
-        return []
-    pattern = re.compile(rf"{movement}_s{subject:02d}_e(\d\d)_positions{'_inc' if incorrect else ''}\.txt(\.gz)?")
-    reps = sorted({int(m.group(1)) for p in folder.iterdir() if (m := pattern.fullmatch(p.name))})
-    return [r for r in reps if {"kinect", "vicon"} <= set(_paths(root, movement, subject, r, incorrect))]
+    return [r.episode for r in repetitions(root, movement, subject, correct=not incorrect)]
 
 
 def leading_still(centres: np.ndarray, threshold_m: float = STILL_M) -> int:
@@ -143,12 +119,12 @@ def _source(model: BodyModel, centres: np.ndarray, states: np.ndarray, rate: flo
 def load_file(
     root: Path, movement: str, subject: int, rep: int, incorrect: bool, profile: Profile, model: BodyModel
 ) -> RepFile:
-    paths = _paths(root, movement, subject, rep, incorrect)
-    recording = read_recording(paths["kinect"], format="uiprmd")
+    repetition = Repetition(movement, subject, rep, correct=not incorrect)
+    recording = read_recording(repetition.path(root, "Kinect", "positions"), format="uiprmd")
     _, k_centres, k_states = recording_measurement(recording.frames)
     from kinescore.reference.angles import vicon_reference_centres
 
-    v_centres, v_rate = vicon_reference_centres(str(paths["vicon"]))
+    v_centres, v_rate = vicon_reference_centres(str(repetition.path(root, "Vicon", "positions")))
     v_states = np.full(v_centres.shape[:2], 2, dtype=np.int8)
     right, left = primary_pair(profile)
     names = list(dict.fromkeys(profile.exercise.coordinates_used() | {right, left}))
@@ -156,7 +132,8 @@ def load_file(
     kinect = _source(model, k_centres, k_states, float(recording.rate_hz or KINECT_RATE_HZ), signal)
     vicon = _source(model, v_centres, v_states, float(v_rate), signal)
     three_point = _three_point(v_centres)
-    lab = read_vicon_angles(paths["angles"]) if "angles" in paths else {}
+    angles_path = repetition.find(root, "Vicon", "angles")
+    lab = read_vicon_angles(angles_path) if angles_path is not None else {}
     vicon_rom = {}
     for joint in (right, left):
         if joint in VICON_ANGLE_COLUMNS and joint in lab:
@@ -172,8 +149,7 @@ def load_file(
         side = "left"
     else:
         side = "both"
-    name = f"{movement}_s{subject:02d}_e{rep:02d}{'_inc' if incorrect else ''}"
-    return RepFile(name, incorrect, kinect, vicon, vicon_rom, kinect_rom, side)
+    return RepFile(repetition.label, incorrect, kinect, vicon, vicon_rom, kinect_rom, side)
 
 
 def _signal_function(profile: Profile, model: BodyModel, names: Sequence[str]) -> Callable[[np.ndarray], np.ndarray]:

@@ -27,6 +27,7 @@ from __future__ import annotations
 import gzip
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -43,8 +44,9 @@ from kinescore.reference.align import time_normalise
 from kinescore.reference.angles import derived_series
 from kinescore.reference.quality import ReferenceQuality, reference_quality
 from kinescore.reference.vicon_angles import read_vicon_angles
+from kinescore.sensors.readers.uiprmd_layout import parse_repetition, uiprmd_movement
 from kinescore.session import filter_tuning
-from kinescore.tuning.datasets import PairedTrial, _existing, classical_tuning, uiprmd_movement, uiprmd_trials
+from kinescore.tuning.datasets import PairedTrial, classical_tuning, uiprmd_trials
 
 # UI-PRMD Kinect joint index of (the joint, its child) for the angles that map cleanly.
 KINECT_HINGES: dict[str, tuple[int, int]] = {
@@ -53,7 +55,6 @@ KINECT_HINGES: dict[str, tuple[int, int]] = {
     "elbow_flex_r": (12, 13),
     "elbow_flex_l": (8, 9),
 }
-VICON_ANGLES_FOLDER = Path("Segmented Movements") / "Vicon" / "Angles"
 PAPER_TABLE1 = {
     "optimal": {"mean_rmsd_deg": 9.7, "mean_cc": 0.80},
     "classical": {"mean_rmsd_deg": 16.4, "mean_cc": 0.70},
@@ -101,7 +102,7 @@ def _angle(params: np.ndarray, model: BodyModel, name: str) -> np.ndarray:
 
 def check_reference(root: Path, trial: PairedTrial, model: BodyModel) -> ReferenceQuality:
     """The repetition's reference against the three-point angles of its Vicon centres (reference.quality)."""
-    path = _existing(root / VICON_ANGLES_FOLDER, f"{trial.name}_angles")
+    path = parse_repetition(trial.name).find(root, "Vicon", "angles")
     vicon = read_vicon_angles(path) if path is not None else None
     if trial.vicon_centres is None:
         raise ValueError(f"{trial.name}: the paired trial has no Vicon centres to check its reference against")
@@ -221,7 +222,7 @@ def _one_euro_runs(geometric: Series, trials: Sequence[PairedTrial], parameters:
     ]
 
 
-def _one_euro_sweep(geometric: Series, trials: Sequence[PairedTrial], references: Series) -> list[dict[str, object]]:
+def _one_euro_sweep(geometric: Series, trials: Sequence[PairedTrial], references: Series) -> list[dict[str, Any]]:
     """Every ONE_EURO_SWEEP setting on the same frames: {"parameters", "mean_rmsd_deg", "mean_cc"}."""
     rows = []
     for parameters in ONE_EURO_SWEEP:

@@ -1,32 +1,27 @@
 """Load a matched UI-PRMD Kinect/Vicon repetition (same mMM_sSS_eEE) as model-frame joint centres.
 
-`DIR` is a UI-PRMD root as the data set ships it (``Segmented Movements/Kinect/Positions/...``,
-``Segmented Movements/Vicon/Positions/...``; ``Incorrect Segmented Movements/...`` for ``_inc``).
+`root` is a UI-PRMD root as the data set ships it; where its files are is
+kinescore.sensors.readers.uiprmd_layout's business.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from kinescore.reference.joint_centres import vicon_joint_centres_model
 from kinescore.sensors import read_recording, recording_measurement
+from kinescore.sensors.readers.uiprmd_layout import parse_repetition
 
 
 def trial_paths(root: str | Path, trial: str, correct: bool = True) -> tuple[Path, Path]:
     """(Kinect positions, Vicon positions) paths of e.g. trial="m01_s01_e01"; .txt.gz or .txt."""
-    group = "Segmented Movements" if correct else "Incorrect Segmented Movements"
-    suffix = "" if correct else "_inc"
-    found = []
-    for device in ("Kinect", "Vicon"):
-        folder = Path(root) / group / device / "Positions"
-        candidates = [folder / f"{trial}_positions{suffix}{ext}" for ext in (".txt.gz", ".txt")]
-        existing = [c for c in candidates if c.exists()]
-        if not existing:
-            raise FileNotFoundError(f"no {device} positions for {trial}{suffix}: looked for {candidates[0]}")
-        found.append(existing[0])
-    return found[0], found[1]
+    repetition = parse_repetition(trial)
+    if not correct:
+        repetition = replace(repetition, correct=False)
+    return repetition.path(root, "Kinect", "positions"), repetition.path(root, "Vicon", "positions")
 
 
 def kinect_joint_centres_model(path: str | Path) -> tuple[np.ndarray, float]:

@@ -1,8 +1,8 @@
 """Tuning trials from a data set: scripted sessions (truth as the reference), or UI-PRMD (Kinect vs Vicon).
 
-UI-PRMD: every correct repetition of one subject and movement found under a data set root (the
-shipped layout, `Segmented Movements/{Kinect,Vicon}/Positions/mMM_sSS_eEE_positions.txt[.gz]`) is a
-trial: the Kinect recording is what the filter sees, the reference is the whole-trial kinematic
+UI-PRMD: every correct repetition of one subject and movement with Kinect and Vicon positions under a
+data set root (kinescore.sensors.readers.uiprmd_layout knows where) is a trial: the Kinect recording
+is what the filter sees, the reference is the whole-trial kinematic
 optimisation of the same model on the Vicon markers (`kinescore.reference.angles`), moved onto the
 Kinect clock with the offset and the Kinect time scale of `align_repetitions` (the Kinect frames are
 re-timed onto the Vicon's time base: some UI-PRMD Kinect files hold far fewer frames than 30 Hz over
@@ -16,7 +16,6 @@ amplitude and cut-off frequency of the reference trajectories.
 
 from __future__ import annotations
 
-import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,28 +33,14 @@ from kinescore.reference import Alignment, align_repetitions, r_from_alignments
 from kinescore.reference.angles import ReferenceAngles, derived_series, reference_angles, vicon_reference_centres
 from kinescore.sensors import read_recording, recording_measurement
 from kinescore.sensors.mapping import MODEL_JOINT_CENTRES
+from kinescore.sensors.readers.uiprmd_layout import check_root, parse_repetition, repetitions, uiprmd_movement
 from kinescore.tuning.optimal import TuningTrial, angle_columns
 
-# UI-PRMD movement of each built-in exercise (the data set's m01..m10).
-UIPRMD_MOVEMENTS: dict[str, str] = {
-    "deep_squat": "m01",
-    "hurdle_step": "m02",
-    "inline_lunge": "m03",
-    "side_lunge": "m04",
-    "sit_to_stand": "m05",
-    "straight_leg_raise": "m06",
-    "shoulder_abduction": "m07",
-    "shoulder_extension": "m08",
-    "shoulder_rotation": "m09",
-    "shoulder_scaption": "m10",
-}
 # How much longer a UI-PRMD Kinect repetition may really have lasted than its frames at 30 Hz say
 # (reference.align_repetitions): subject 1's shoulder movements hold 1.4-2.1x too few frames. Never
 # shorter: a Kinect v2 delivers at most 30 frames a second (searched down to 0.7, the squats chose
 # 0.90-0.98, fitting the folded Kinect legs rather than the clock, and read 3° worse).
 KINECT_TIME_SCALES = (1.0, 2.5)
-KINECT_FOLDER = Path("Segmented Movements") / "Kinect" / "Positions"
-VICON_FOLDER = Path("Segmented Movements") / "Vicon" / "Positions"
 
 
 def tuned_joints(profile: Profile) -> tuple[str, ...]:
@@ -118,41 +103,16 @@ class PairedTrial:
         return TuningTrial(f"uiprmd:{self.name}", self.times, self.centres, self.states, reference, tuple(joints))
 
 
-def _existing(folder: Path, stem: str) -> Path | None:
-    for ext in (".txt.gz", ".txt"):
-        if (folder / f"{stem}{ext}").is_file():
-            return folder / f"{stem}{ext}"
-    return None
-
-
 def uiprmd_repetitions(root: str | Path, movement: str, subject: int) -> list[str]:
     """Trial names (mMM_sSS_eEE) of the correct repetitions with both Kinect and Vicon positions under root."""
-    root = Path(root)
-    if not (root / KINECT_FOLDER).is_dir() or not (root / VICON_FOLDER).is_dir():
-        raise FileNotFoundError(f"{root}: not a UI-PRMD root (needs '{KINECT_FOLDER}' and '{VICON_FOLDER}' folders)")
-    if not re.fullmatch(r"m\d\d", movement):
-        raise ValueError(f"UI-PRMD movement must look like 'm01', got {movement!r}")
-    pattern = re.compile(rf"({movement}_s{subject:02d}_e\d\d)_positions\.txt(\.gz)?")
-    names = sorted({m.group(1) for p in (root / KINECT_FOLDER).iterdir() if (m := pattern.fullmatch(p.name))})
-    return [n for n in names if _existing(root / VICON_FOLDER, f"{n}_positions") is not None]
-
-
-def uiprmd_movement(exercise_id: str) -> str:
-    if exercise_id not in UIPRMD_MOVEMENTS:
-        raise ValueError(
-            f"exercise {exercise_id!r} has no UI-PRMD movement; known: "
-            + ", ".join(f"{k} ({v})" for k, v in UIPRMD_MOVEMENTS.items())
-        )
-    return UIPRMD_MOVEMENTS[exercise_id]
+    return [r.name for r in repetitions(check_root(root), movement, subject)]
 
 
 def load_paired_trial(root: str | Path, name: str, model: BodyModel) -> PairedTrial:
     """One repetition (e.g. "m01_s01_e01") as a PairedTrial."""
-    root = Path(root)
-    kinect_path = _existing(root / KINECT_FOLDER, f"{name}_positions")
-    vicon_path = _existing(root / VICON_FOLDER, f"{name}_positions")
-    if kinect_path is None or vicon_path is None:
-        raise FileNotFoundError(f"{root}: no Kinect and Vicon positions for {name}")
+    repetition = parse_repetition(name)
+    kinect_path = repetition.path(root, "Kinect", "positions")
+    vicon_path = repetition.path(root, "Vicon", "positions")
     recording = read_recording(kinect_path, format="uiprmd")
     times, centres, states = recording_measurement(recording.frames)
     kinect_rate = float(recording.rate_hz or 30.0)
@@ -171,7 +131,7 @@ def load_paired_trial(root: str | Path, name: str, model: BodyModel) -> PairedTr
     # The reference's shoulders on the anatomical Euler branch, as the filter reports them (a fit's
     # branch follows its own warm start; both branches are the same arm).
     params = model.anatomical_shoulders(params)
-    angles_path = _existing(root / "Segmented Movements" / "Kinect" / "Angles", f"{name}_angles")
+    angles_path = repetition.find(root, "Kinect", "angles")
     return PairedTrial(
         name, times, centres, states, reference, params, alignment, kinect_path, angles_path, vicon_centres
     )

@@ -16,7 +16,6 @@ check against the Vicon markers of the same repetitions, is written down in docs
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +28,7 @@ from kinescore.sensors.readers._common import (
     parse_numeric_rows,
     read_lines,
 )
+from kinescore.sensors.readers.uiprmd_layout import EXTENSIONS, parse_file_name
 
 RATE_HZ = 30.0
 CM_TO_M = 0.01
@@ -76,9 +76,6 @@ INFERRED_JOINTS: frozenset[str] = frozenset({"Neck", "FootLeft", "FootRight"})
 _KINECT_ROWS = np.array([KINECT_INDEX[k] for k in KINECT_FROM_UIPRMD], dtype=np.intp)
 _UIPRMD_ROWS = np.array([UIPRMD_JOINTS.index(u) for u in KINECT_FROM_UIPRMD.values()], dtype=np.intp)
 
-_POSITIONS_NAME = re.compile(r"^(?P<stem>m\d+_s\d+_e\d+)_positions(?P<inc>_inc)?(?P<ext>\.txt(?:\.gz)?)$")
-_ANGLES_NAME = re.compile(r"^m\d+_s\d+_e\d+_angles(_inc)?\.txt(\.gz)?$")
-
 
 def _column_name(column: int) -> str:
     joint, axis = divmod(column, 3)
@@ -88,17 +85,17 @@ def _column_name(column: int) -> str:
 def angles_path_for(positions_path: str | Path) -> Path:
     """The Angles file of a repetition, given its Positions file (plain or .gz, either accepted)."""
     positions_path = Path(positions_path)
-    match = _POSITIONS_NAME.match(positions_path.name)
-    if match is None:
-        if _ANGLES_NAME.match(positions_path.name):
+    parsed = parse_file_name(positions_path.name)
+    if parsed is None or parsed.kind != "positions":
+        if parsed is not None:
             raise RecordingError(str(positions_path), "this is a UI-PRMD angles file; give the positions file")
         raise RecordingError(
             str(positions_path), "not a UI-PRMD positions file name (mXX_sYY_eZZ_positions[_inc].txt[.gz])"
         )
     folder = positions_path.parent
     angles_folder = folder.parent / "Angles" if folder.name == "Positions" else folder
-    name = f"{match['stem']}_angles{match['inc'] or ''}"
-    candidates = [angles_folder / f"{name}{ext}" for ext in (match["ext"], ".txt.gz", ".txt")]
+    name = parsed.repetition.file_stem("angles")
+    candidates = [angles_folder / f"{name}{ext}" for ext in (parsed.extension, *EXTENSIONS)]
     for candidate in dict.fromkeys(candidates):
         if candidate.is_file():
             return candidate
@@ -167,4 +164,5 @@ def read_uiprmd(path: str | Path, angles_path: str | Path | None = None, rate_hz
 
 
 def looks_like_uiprmd(path: Path, first_line: str) -> bool:
-    return bool(_POSITIONS_NAME.match(path.name)) or len(first_line.split(",")) == N_COLUMNS
+    parsed = parse_file_name(path.name)
+    return (parsed is not None and parsed.kind == "positions") or len(first_line.split(",")) == N_COLUMNS
