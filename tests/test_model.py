@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
-from kinescore.model import COORDINATE_NAMES, LENGTH_NAMES, BodyModel
+from kinescore.model import COORDINATE_NAMES, LENGTH_NAMES, BodyModel, Workspace
 from kinescore.model.geometric import geometric_parameters
 from kinescore.model.ik import fit_frame
 from kinescore.sensors.mapping import MODEL_JOINT_CENTRES
@@ -89,7 +91,7 @@ def test_vectorised_kinematics_equal_pinocchio_frame_jacobians(model: BodyModel)
     frames = np.vstack(
         [pin.getFrameJacobian(pm, pd, f, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3] for f in model.frame_ids]
     )
-    np.testing.assert_allclose(kin.jacobian, frames @ model._pin_to_params, atol=1e-12)
+    np.testing.assert_allclose(kin.jacobian, frames @ model.tree.pin_to_params, atol=1e-12)
     np.testing.assert_allclose(kin.positions, [pd.oMf[f].translation for f in model.frame_ids], atol=1e-12)
 
 
@@ -182,3 +184,64 @@ def test_shoulder_elevation_of_an_unestimated_frame_is_nan() -> None:
     values = angle_columns(names, ("shoulder_elevation_r", "arm_flex_r"))(coords)
     assert np.isnan(values[0]).all()
     assert values[1] == pytest.approx([np.arccos(np.cos(0.5) * np.cos(0.2)), 0.5])
+
+
+# --- model and workspace: one immutable model shared by every thread, a Pinocchio Data per thread ------
+
+
+def test_shared_model_is_one_per_variant_and_chart() -> None:
+    assert BodyModel.shared("lumbar3") is BodyModel.shared("lumbar3", "euler")
+    assert BodyModel.shared("lumbar3", "exp") is not BodyModel.shared("lumbar3")
+    assert BodyModel.shared("lumbar3", "exp").shoulder == "exp"
+    assert BodyModel.shared("paper22").variant == "paper22"
+    with pytest.raises(ValueError, match="unknown model variant 'lumbar9'"):
+        BodyModel.shared("lumbar9")
+    with pytest.raises(ValueError, match="unknown shoulder chart 'quaternion'"):
+        BodyModel.shared(shoulder="quaternion")
+
+
+def test_a_model_cannot_be_written(model: BodyModel) -> None:
+    with pytest.raises(AttributeError, match="immutable"):
+        model.variant = "paper22"
+    for array in (model.lower, model.upper, model.rotation_mask, model.pin_source, model.tree.support):
+        with pytest.raises(ValueError, match="read-only"):
+            array[0] = array[0]
+    # What callers get back is theirs to write.
+    params = model.neutral()
+    params[0] = 1.0
+    model.kinematics(params).jacobian[0, 0] = 5.0
+
+
+def test_threads_compute_in_their_own_workspaces(model: BodyModel) -> None:
+    rng = np.random.default_rng(5)
+    poses = [random_feasible_pose(model, rng) for _ in range(8)]
+    expected = [model.kinematics(x) for x in poses]
+    barrier = threading.Barrier(4)
+    results: dict[int, list] = {}
+    workspaces: dict[int, object] = {}
+
+    def run(worker: int) -> None:
+        barrier.wait()  # all four threads compute at once, many times over
+        workspaces[worker] = model.workspace()
+        results[worker] = [model.kinematics(x) for _ in range(25) for x in poses][-len(poses) :]
+
+    threads = [threading.Thread(target=run, args=(w,)) for w in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len({id(w) for w in workspaces.values()} | {id(model.workspace())}) == 5
+    for got in results.values():
+        for kin, want in zip(got, expected, strict=True):
+            np.testing.assert_array_equal(kin.positions, want.positions)
+            np.testing.assert_array_equal(kin.jacobian, want.jacobian)
+
+
+def test_an_own_workspace_keeps_its_placements(model: BodyModel) -> None:
+    rng = np.random.default_rng(9)
+    x, y = random_feasible_pose(model, rng), random_feasible_pose(model, rng)
+    mine = Workspace(model)
+    centres = mine.positions(x)
+    model.positions(y)  # the thread's own workspace, not `mine`
+    np.testing.assert_array_equal([mine.data.oMf[f].translation for f in model.frame_ids], centres)
+    np.testing.assert_array_equal(mine.kinematics(y).positions, model.kinematics(y).positions)

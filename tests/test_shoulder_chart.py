@@ -107,3 +107,16 @@ def test_smoothed_outputs_of_the_exp_chart_are_reported_angles(model: BodyModel)
     for k in range(0, times.size, 10):
         assert np.isfinite(smoothed[k].params).all()
         np.testing.assert_allclose(model.positions(smoothed[k].params)[wrist], centres[k, wrist], atol=0.04)
+
+
+def test_filters_and_sessions_share_one_model_per_variant_and_chart() -> None:
+    from kinescore.session import Session
+
+    model = BodyModel.shared("lumbar3")
+    filters = [ConstrainedEKF(model, FilterTuning(shoulder="exp")) for _ in range(2)]
+    assert filters[0].kin is filters[1].kin is BodyModel.shared("lumbar3", "exp")
+    assert ConstrainedEKF(model, FilterTuning()).kin is model
+    sessions = [Session("deep_squat") for _ in range(2)]
+    variant = sessions[0].profile.tuning.model_variant
+    assert sessions[0].model is sessions[1].model is BodyModel.shared(variant)
+    assert sessions[0].filter.kin is sessions[1].filter.kin

@@ -87,7 +87,7 @@ def warm_up() -> None:
     A live service calls this before it takes frames, so that its first sessions do not stall for the
     seconds a first compilation takes on a fresh installation.
     """
-    model = BodyModel()
+    model = BodyModel.shared()
     cekf = ConstrainedEKF(model)
     centres = model.positions(model.neutral())
     for k in range(3):
@@ -148,7 +148,10 @@ class ConstrainedEKF:
         self.tuning = tuning or FilterTuning()
         # The model the filter's state lives on: the caller's, or one with exponential-coordinate shoulders
         # (kinescore.model.shoulder); outputs are always in the caller's model's coordinates.
-        self.kin = model if model.shoulder == self.tuning.shoulder else BodyModel(model.variant, self.tuning.shoulder)
+        # The model is shared and immutable; kinematics run in the stepping thread's workspace (model.body).
+        self.kin = (
+            model if model.shoulder == self.tuning.shoulder else BodyModel.shared(model.variant, self.tuning.shoulder)
+        )
         self._reported: np.ndarray | None = None  # the last output's parameters (the singular hold)
         self.height_m = height_m
         self.constrained = constrained

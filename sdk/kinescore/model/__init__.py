@@ -1,6 +1,6 @@
 """The whole-body biomechanical model (Pinocchio): coordinates, segment lengths, kinematics, fitting."""
 
-from kinescore.model.body import BodyModel, Kinematics
+from kinescore.model.body import BodyModel, Kinematics, Workspace
 from kinescore.model.coordinates import (
     COORDINATE_NAMES,
     DEFAULT_VARIANT,
@@ -25,5 +25,6 @@ __all__ = [
     "THETA_ALIASES",
     "BodyModel",
     "Kinematics",
+    "Workspace",
     "derived_angles",
 ]

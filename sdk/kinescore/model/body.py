@@ -3,9 +3,9 @@
 Every coordinate is a 1-DoF Pinocchio joint (revolute for angles, prismatic for the pelvis position),
 and every segment length is a prismatic joint along the segment's axis, so that one call to
 Pinocchio's Jacobian gives the derivative of the joint centres with respect to angles and lengths
-alike. Two lengths are shared by the left and right sides (pelvis half-width, clavicle); the
-parameter -> Pinocchio configuration map `q_pin = params[pin_source]` takes care of that, and the
-Jacobian columns of a shared length are summed.
+alike (the tree: kinescore.model.tree). Two lengths are shared by the left and right sides (pelvis
+half-width, clavicle); the parameter -> Pinocchio configuration map `q_pin = params[pin_source]`
+takes care of that, and the Jacobian columns of a shared length are summed.
 
 Parameters are ordered [coordinates (n_coords), lengths (n_lengths)]; positions are (15, 3) in the
 model's world frame (kinescore.sensors.mapping).
@@ -14,12 +14,22 @@ model's world frame (kinescore.sensors.mapping).
 three parameters are exponential coordinates (kinescore.model.shoulder), not the Z-X-Y angles, so
 that the shoulder has no singularity in its range of motion; `reported(params)` gives the OpenSim
 angles. The parameter vector keeps its size, order and names.
+
+Model and workspace, as in Pinocchio (a `Model` that no algorithm writes, a `Data` per user): a
+`BodyModel` is immutable once built — its attributes cannot be set, its arrays are read-only, and
+Pinocchio only reads its `Model` — so one instance per (variant, shoulder chart), `BodyModel.shared`,
+serves every session on every thread. What a kinematic computation writes is a `Workspace` (the
+Pinocchio `Data`, 3.1 MB at nv = 41: Pinocchio allocates its second-order derivative tensors
+whatever one calls). Each thread gets its own workspace on each model (`workspace()`, made on its
+first use there), as Pinocchio's `ModelPool` keeps one `Data` per thread: a workspace holds nothing
+from one call to the next, so a filter may be stepped from one thread and then another without one.
 """
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
-from math import cos, sin
+from typing import Any, ClassVar
 
 import numpy as np
 import pinocchio as pin
@@ -29,7 +39,6 @@ from kinescore.model.coordinates import (
     COORDINATES_BY_NAME,
     DEFAULT_HEIGHT_M,
     DEFAULT_VARIANT,
-    HIP_FORWARD_ANGLE_RAD,
     LENGTH_NAMES,
     LUMBAR_EXTENSIONS,
     MODEL_VARIANTS,
@@ -47,10 +56,10 @@ from kinescore.model.shoulder import (
     rotation_from_euler,
     vector_from_rotation,
 )
-from kinescore.sensors.mapping import MODEL_JOINT_CENTRES
+from kinescore.model.tree import ARM_TRIPLE, PinocchioTree, arm_triple, build_tree, read_only
 
 SHOULDER_CHARTS = ("euler", "exp")
-ARM_TRIPLE = ("arm_flex", "arm_add", "arm_rot")
+__all__ = ["ARM_TRIPLE", "SHOULDER_CHARTS", "BodyModel", "Kinematics", "Workspace"]
 
 
 @njit(cache=True)
@@ -89,21 +98,49 @@ def _centres_and_jacobian(
     return positions, jacobian
 
 
-_AXES = {"X": np.array([1.0, 0.0, 0.0]), "Y": np.array([0.0, 1.0, 0.0]), "Z": np.array([0.0, 0.0, 1.0])}
-
-
-def _axis(spec: str) -> np.ndarray:
-    return (-1.0 if spec[0] == "-" else 1.0) * _AXES[spec[1]]
-
-
 @dataclass(frozen=True)
 class Kinematics:
     positions: np.ndarray  # (15, 3)
     jacobian: np.ndarray  # (45, n_params): d positions.ravel() / d params
 
 
+class Workspace:
+    """Where one `BodyModel`'s kinematics are computed: its own Pinocchio `Data` (about 3.1 MB).
+
+    Not thread-safe: one thread at a time. `BodyModel.workspace()` gives the calling thread its own;
+    make one directly to keep Pinocchio's placements of a computation (`data.oMi`, `data.oMf`) while
+    the same thread computes something else. Nothing in it carries over from one call to the next.
+    """
+
+    __slots__ = ("data", "model")
+
+    def __init__(self, model: BodyModel) -> None:
+        self.model = model
+        self.data = model.pin_model.createData()
+
+    def positions(self, params: np.ndarray) -> np.ndarray:
+        """Forward kinematics: (15, 3) joint centres in the world frame (BodyModel.positions)."""
+        return self.model.positions(params, self)
+
+    def kinematics(self, params: np.ndarray) -> Kinematics:
+        """Joint centres and their (45, n_params) Jacobian (BodyModel.kinematics)."""
+        return self.model.kinematics(params, self)
+
+
+class _ThreadWorkspaces(threading.local):
+    workspace: Workspace | None = None
+
+
 class BodyModel:
-    """The kinematic model (about 1.5 ms to build). Not thread-safe: one Pinocchio Data and scratch buffers."""
+    """The kinematic model (about 1.5 ms to build): immutable, so one is shared by every thread.
+
+    `BodyModel.shared(variant, shoulder)` is the one instance per variant and chart that sessions and
+    filters use; `BodyModel(...)` builds a separate one. Kinematics are computed in a `Workspace`: the
+    one given, or the calling thread's own.
+    """
+
+    _shared: ClassVar[dict[tuple[str, str], BodyModel]] = {}
+    _shared_lock: ClassVar[threading.Lock] = threading.Lock()
 
     def __init__(self, variant: str = DEFAULT_VARIANT, shoulder: str = "euler") -> None:
         if variant not in MODEL_VARIANTS:
@@ -121,12 +158,53 @@ class BodyModel:
         self.n_coords = len(self.coordinates)
         self.n_lengths = len(self.length_names)
         self.n_params = self.n_coords + self.n_lengths
-        self.lower = np.array([c.lower for c in self.coordinates])
-        self.upper = np.array([c.upper for c in self.coordinates])
-        self.rotation_mask = np.array([c.is_rotation for c in self.coordinates])
+        self.lower = read_only(np.array([c.lower for c in self.coordinates]))
+        self.upper = read_only(np.array([c.upper for c in self.coordinates]))
+        self.rotation_mask = read_only(np.array([c.is_rotation for c in self.coordinates]))
         self._index = {n: i for i, n in enumerate(self.coordinate_names)}
         self._length_index = {n: i for i, n in enumerate(self.length_names)}
-        self._build()
+        self.tree: PinocchioTree = build_tree(self)
+        self.pin_model = self.tree.model
+        self.pin_source = self.tree.source
+        self.frame_ids = self.tree.frame_ids
+        self._spherical = self.tree.spherical
+        # Limits over all parameters (the shoulders' branch choice of `reported`), and "no previous report".
+        self._lower_all = read_only(np.concatenate([self.lower, np.full(self.n_lengths, -np.inf)]))
+        self._upper_all = read_only(np.concatenate([self.upper, np.full(self.n_lengths, np.inf)]))
+        self._no_previous = read_only(np.full(self.n_params, np.nan))
+        # Every shoulder's Euler triple (parameter indices) and axis signs, in either chart.
+        self._arm_triples = tuple(arm_triple(self, side) for side in ("r", "l"))
+        self._workspaces = _ThreadWorkspaces()
+        self._frozen = True
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if getattr(self, "_frozen", False):
+            raise AttributeError(f"a BodyModel is immutable (shared between sessions and threads): cannot set {name!r}")
+        object.__setattr__(self, name, value)
+
+    @classmethod
+    def shared(cls, variant: str = DEFAULT_VARIANT, shoulder: str = "euler") -> BodyModel:
+        """The one model of this variant and shoulder chart in this process, built on first use."""
+        key = (variant, shoulder)
+        model = cls._shared.get(key)
+        if model is None:
+            with cls._shared_lock:
+                model = cls._shared.get(key)
+                if model is None:
+                    model = cls._shared[key] = cls(variant, shoulder)
+        return model
+
+    def workspace(self) -> Workspace:
+        """The calling thread's workspace on this model (made on the thread's first call)."""
+        local = self._workspaces
+        if local.workspace is None:
+            local.workspace = Workspace(self)
+        return local.workspace
+
+    @property
+    def pin_data(self) -> Any:
+        """The calling thread's Pinocchio `Data`: what this thread's `positions`/`kinematics` wrote last."""
+        return self.workspace().data
 
     # --- names -----------------------------------------------------------------------------
     def index(self, name: str) -> int:
@@ -154,184 +232,27 @@ class BodyModel:
         params[self.n_coords :] = self.default_lengths(height_m)
         return params
 
-    # --- construction ----------------------------------------------------------------------
-    def _build(self) -> None:
-        model = pin.Model()
-        model.name = f"kinescore_{self.variant}" + ("" if self.shoulder == "euler" else f"_{self.shoulder}")
-        # Parameter of each Pinocchio velocity column, in order; a spherical shoulder's three columns
-        # (local angular velocity x, y, z) get temporary columns after the parameters, mapped to the
-        # parameters by the exponential map's Jacobian in `kinematics`.
-        source: list[int] = []
-        spherical: list[tuple[int, tuple[int, int, int], np.ndarray, int]] = []
-        frames: dict[str, int] = {}
-        identity = pin.SE3.Identity()
-        n_c = self.n_coords
-
-        def joint(parent: int, kind: str, axis: np.ndarray, name: str, param: int) -> int:
-            revolute = kind == "R"
-            jmodel = pin.JointModelRevoluteUnaligned(axis) if revolute else pin.JointModelPrismaticUnaligned(axis)
-            jid = model.addJoint(parent, jmodel, identity, name)
-            source.append(param)
-            return jid
-
-        def coord(parent: int, name: str) -> int:
-            c = COORDINATES_BY_NAME[name]
-            return joint(parent, "R" if c.is_rotation else "P", _axis(c.axis), name, self._index[name])
-
-        def length(parent: int, axis: np.ndarray, name: str, segment: str) -> int:
-            return joint(parent, "P", axis, name, n_c + self._length_index[segment])
-
-        def ball(parent: int, suffix: str) -> int:
-            """The shoulder as one spherical joint (exponential coordinates of the Z-X-Y triple's axes)."""
-            jid = model.addJoint(parent, pin.JointModelSpherical(), identity, f"shoulder_{suffix}")
-            params, signs = self._arm_triple(suffix)
-            temporary = self.n_params + 3 * len(spherical)
-            source.extend(range(temporary, temporary + 3))
-            spherical.append((jid, params, signs, temporary))
-            return jid
-
-        def centre(jid: int, name: str) -> None:
-            frames[name] = model.addFrame(pin.Frame(name, jid, identity, pin.FrameType.OP_FRAME))
-
-        def limb(
-            root: int,
-            suffix: str,
-            ball_names: tuple[str, str, str],
-            upper: str,
-            middle: str,
-            hinge: str,
-            lower: str,
-            end: str,
-        ) -> None:
-            """A Z-X-Y ball joint, a hanging segment to the middle centre, a hinge, a segment to the end centre."""
-            j = root
-            if ball_names == ARM_TRIPLE and self.shoulder == "exp":
-                j = ball(j, suffix)
-            else:
-                for name in ball_names:
-                    j = coord(j, f"{name}_{suffix}")
-            j = length(j, -_AXES["Y"], f"{upper}_length_{suffix}", f"{upper}_{suffix}")
-            centre(j, middle)
-            j = coord(j, f"{hinge}_{suffix}")
-            j = length(j, -_AXES["Y"], f"{lower}_length_{suffix}", f"{lower}_{suffix}")
-            centre(j, end)
-
-        j = 0
-        for name in ("pelvis_tx", "pelvis_ty", "pelvis_tz", "pelvis_tilt", "pelvis_list", "pelvis_rotation"):
-            j = coord(j, name)
-        pelvis = j
-        centre(pelvis, "SpineBase")
-
-        mirror = np.array([1.0, 1.0, -1.0])
-        for side, suffix in (("Right", "r"), ("Left", "l")):
-            flip = mirror if suffix == "l" else np.ones(3)
-            hip_dir = np.array([sin(HIP_FORWARD_ANGLE_RAD), 0.0, cos(HIP_FORWARD_ANGLE_RAD)]) * flip
-            j = length(pelvis, hip_dir, f"pelvis_width_{suffix}", "pelvis")
-            centre(j, f"Hip{side}")
-            limb(
-                j,
-                suffix,
-                ("hip_flexion", "hip_adduction", "hip_rotation"),
-                "thigh",
-                f"Knee{side}",
-                "knee_angle",
-                "shank",
-                f"Ankle{side}",
-            )
-
-        j = coord(pelvis, "lumbar_extension")
-        for name in MODEL_VARIANTS[self.variant]:
-            j = coord(j, name)
-        thorax = length(j, _AXES["Y"], "trunk_length", "trunk")
-        centre(thorax, "SpineShoulder")
-        head = length(thorax, _AXES["Y"], "neck_length", "neck")
-        centre(head, "Head")
-        for side, suffix in (("Right", "r"), ("Left", "l")):
-            flip = mirror if suffix == "l" else np.ones(3)
-            j = coord(thorax, f"clavicle_elev_{suffix}")
-            j = length(j, _AXES["Z"] * flip, f"clavicle_length_{suffix}", "clavicle")
-            centre(j, f"Shoulder{side}")
-            limb(
-                j,
-                suffix,
-                ("arm_flex", "arm_add", "arm_rot"),
-                "upper_arm",
-                f"Elbow{side}",
-                "elbow_flex",
-                "forearm",
-                f"Wrist{side}",
-            )
-
-        self.pin_model = model
-        self.pin_data = model.createData()
-        self.pin_source = np.array(source, dtype=np.intp)
-        # The 1-DoF joints: their configuration index and parameter (q = params there).
-        single = [j for j in range(1, model.njoints) if model.joints[j].nq == 1]
-        self._single_q = np.array([model.joints[j].idx_q for j in single], dtype=np.intp)
-        self._single_v = np.array([model.joints[j].idx_v for j in single], dtype=np.intp)
-        self._single_param = self.pin_source[self._single_v]
-        # The spherical shoulders, as arrays for the compiled kernels of kinescore.model.shoulder: each one's
-        # configuration index, (flexion, adduction, rotation) parameters, axis signs, temporary columns.
-        self._spherical = bool(spherical)
-        self._ball_q = np.array([model.joints[b[0]].idx_q for b in spherical], dtype=np.intp)
-        self._ball_params = np.array([b[1] for b in spherical], dtype=np.intp).reshape(-1, 3)
-        self._ball_signs = np.array([b[2] for b in spherical], dtype=float).reshape(-1, 3)
-        self._ball_columns = np.array([b[3] for b in spherical], dtype=np.intp)
-        self._n_columns = self.n_params + 3 * len(spherical)
-        # Limits over all parameters (the shoulders' branch choice of `reported`), and "no previous report".
-        self._lower_all = np.concatenate([self.lower, np.full(self.n_lengths, -np.inf)])
-        self._upper_all = np.concatenate([self.upper, np.full(self.n_lengths, np.inf)])
-        self._no_previous = np.full(self.n_params, np.nan)
-        # Every shoulder's Euler triple (parameter indices) and axis signs, in either chart.
-        self._arm_triples = [self._arm_triple(side) for side in ("r", "l")]
-        # d q_pin / d params: 0/1, with two ones in the columns of shared lengths (Euler shoulders).
-        self._pin_to_params = np.zeros((model.nv, self.n_params))
-        if not spherical:
-            self._pin_to_params[np.arange(model.nv), self.pin_source] = 1.0
-        self.frame_ids = [frames[n] for n in MODEL_JOINT_CENTRES]
-        # Joint-support masks for the vectorised kinematics below: which Pinocchio joints move each
-        # joint centre, and which of those are prismatic (positions are sums of prismatic steps,
-        # because every joint sits at the end of the previous segment with no fixed offset).
-        support = np.zeros((len(self.frame_ids), model.nv))
-        for k, f in enumerate(self.frame_ids):
-            for jid in model.supports[model.frames[f].parentJoint]:
-                if jid > 0:
-                    first = model.joints[jid].idx_v
-                    support[k, first : first + model.joints[jid].nv] = 1.0
-        prismatic = np.zeros(model.nv, dtype=np.bool_)  # by velocity column
-        for j in range(1, model.njoints):
-            if model.joints[j].shortname().startswith("JointModelP"):
-                prismatic[model.joints[j].idx_v] = True
-        self._support = support.astype(np.bool_)
-        self._prismatic = prismatic
-
-    def _arm_triple(self, side: str) -> tuple[np.ndarray, np.ndarray]:
-        """A shoulder's (flexion, adduction, rotation) parameter indices and its axes' signs against Z, X, Y."""
-        names = [f"{name}_{side}" for name in ARM_TRIPLE]
-        return (
-            np.array([self._index[n] for n in names], dtype=np.intp),
-            np.array([_axis(COORDINATES_BY_NAME[n].axis).sum() for n in names]),
-        )
-
     # --- kinematics ------------------------------------------------------------------------
     def pin_configuration(self, params: np.ndarray) -> np.ndarray:
         params = np.asarray(params, dtype=float)
         if not self._spherical:
             return params[self.pin_source]
+        tree = self.tree
         return configuration(
             params,
             self.pin_model.nq,
-            self._single_q,
-            self._single_param,
-            self._ball_q,
-            self._ball_params,
-            self._ball_signs,
+            tree.single_q,
+            tree.single_param,
+            tree.ball_q,
+            tree.ball_params,
+            tree.ball_signs,
         )
 
-    def positions(self, params: np.ndarray) -> np.ndarray:
-        """Forward kinematics: (15, 3) joint centres in the world frame (Pinocchio frame placements)."""
-        model, data = self.pin_model, self.pin_data
-        pin.framesForwardKinematics(model, data, self.pin_configuration(params))
+    def positions(self, params: np.ndarray, workspace: Workspace | None = None) -> np.ndarray:
+        """Forward kinematics: (15, 3) joint centres in the world frame (Pinocchio frame placements),
+        computed in `workspace` (default: the calling thread's)."""
+        data = (workspace or self.workspace()).data
+        pin.framesForwardKinematics(self.pin_model, data, self.pin_configuration(params))
         return np.array([data.oMf[f].translation for f in self.frame_ids])
 
     # --- the shoulder's charts ----------------------------------------------------------------
@@ -345,7 +266,8 @@ class BodyModel:
         if not self._spherical:
             return params.copy()
         last = self._no_previous if previous is None else np.asarray(previous, dtype=float)
-        return report(params, last, self._ball_params, self._ball_signs, self._lower_all, self._upper_all)
+        tree = self.tree
+        return report(params, last, tree.ball_params, tree.ball_signs, self._lower_all, self._upper_all)
 
     def anatomical_shoulders(self, series: np.ndarray) -> np.ndarray:
         """(n, n_params) reported parameters (Z-X-Y shoulders) with every shoulder triple moved onto its
@@ -366,7 +288,7 @@ class BodyModel:
     def from_reported(self, params: np.ndarray) -> np.ndarray:
         """The inverse of `reported`: OpenSim shoulder angles -> this model's parameters (NaN stays NaN)."""
         params = np.array(params, dtype=float)
-        for triple, signs in zip(self._ball_params, self._ball_signs, strict=True):
+        for triple, signs in zip(self.tree.ball_params, self.tree.ball_signs, strict=True):
             angles = params[triple]
             if not np.isfinite(angles).all():
                 continue
@@ -374,31 +296,32 @@ class BodyModel:
             params[triple] = (signs[0] * phi[2], signs[1] * phi[0], signs[2] * phi[1])
         return params
 
-    def kinematics(self, params: np.ndarray) -> Kinematics:
-        """Joint centres and their (45, n_params) Jacobian with respect to coordinates and lengths.
+    def kinematics(self, params: np.ndarray, workspace: Workspace | None = None) -> Kinematics:
+        """Joint centres and their (45, n_params) Jacobian with respect to coordinates and lengths,
+        computed in `workspace` (default: the calling thread's).
 
         One Pinocchio call (computeJointJacobians) gives every joint's world-frame twist column; the
         joint centres and their point Jacobians follow from it in one compiled loop (_centres_and_jacobian).
         That is the same result as 15 getFrameJacobian/oMf look-ups (a test holds them equal) at a
         fraction of the Python overhead, which dominates at this model size.
         """
+        tree = self.tree
         q = self.pin_configuration(params)
-        jac = pin.computeJointJacobians(self.pin_model, self.pin_data, q)  # (6, nv), world frame
+        data = (workspace or self.workspace()).data
+        jac = pin.computeJointJacobians(self.pin_model, data, q)  # (6, nv), world frame
         if not self._spherical:
-            return Kinematics(
-                *_centres_and_jacobian(jac, q, self._support, self._prismatic, self.pin_source, self.n_params)
-            )
+            return Kinematics(*_centres_and_jacobian(jac, q, tree.support, tree.prismatic, tree.source, self.n_params))
         steps = np.zeros(self.pin_model.nv)  # the prismatic steps, by velocity column
-        steps[self._single_v] = q[self._single_q]
+        steps[tree.single_v] = q[tree.single_q]
         positions, columns = _centres_and_jacobian(
-            jac, steps, self._support, self._prismatic, self.pin_source, self._n_columns
+            jac, steps, tree.support, tree.prismatic, tree.source, tree.n_columns
         )
         jacobian = parameter_jacobian(
             columns,
             np.asarray(params, dtype=float),
             self.n_params,
-            self._ball_params,
-            self._ball_signs,
-            self._ball_columns,
+            tree.ball_params,
+            tree.ball_signs,
+            tree.ball_columns,
         )
         return Kinematics(positions, jacobian)

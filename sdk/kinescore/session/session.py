@@ -83,9 +83,9 @@ class Session:
         else:
             self.profile = load_profile(profile, overrides)
         variant = self.profile.tuning.model_variant
-        # Each session owns its model (1.5 ms to build): a filter step writes the model's Pinocchio Data
-        # and scratch buffers, and the service steps different sessions from different threads.
-        self.model = BodyModel(variant)
+        # One model per variant for every session (immutable): what a filter step writes is the stepping
+        # thread's Pinocchio Data (kinescore.model.body, "Model and workspace").
+        self.model = BodyModel.shared(variant)
         self.session_id = session_id or uuid.uuid4().hex
         self.height_m = height_m
         self.filter = ConstrainedEKF(self.model, filter_tuning(self.profile.tuning), height_m=height_m)
