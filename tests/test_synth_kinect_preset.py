@@ -49,7 +49,9 @@ def test_jitter_at_rest_matches_the_still_frame_fit_and_is_far_below_paper() -> 
     paper = noise_config("paper")
     paper_sd = np.sqrt(np.asarray(paper.noise_variance_m2))[[2, 1, 0]]  # camera z, y, x = model X, Y, Z
     spine = errors[:, MODEL_JOINT_CENTRES.index("SpineBase")].std(axis=0)
-    assert (spine < 0.6 * paper_sd).all()  # s01, the noisier subject: 2-4x below paper (s02: 4-6x)
+    # s01's still-frame SDs are 1.8-2.8x below paper's (the table: X 0.55, Y 0.36, Z 0.36 of it); one 12 s
+    # realisation of an AR(1) with tau 0.14 s scatters ~15 % around that.
+    assert (spine < 0.7 * paper_sd).all()
 
 
 def test_the_preset_is_seeded_and_paper_is_unchanged() -> None:
@@ -80,3 +82,37 @@ def test_cli_synth_noise_kinect(tmp_path, capsys) -> None:
         == 0
     )
     assert (tmp_path / "r.jsonl").stat().st_size > 0
+
+
+def _raw_knee_flexion_deg(centres: np.ndarray) -> np.ndarray:
+    """(n, 2) right/left hip-knee-ankle flexion of model-frame centres (0 = straight)."""
+    out = []
+    for hip, knee, ankle in (("HipRight", "KneeRight", "AnkleRight"), ("HipLeft", "KneeLeft", "AnkleLeft")):
+        h, k, a = (centres[:, MODEL_JOINT_CENTRES.index(name)] for name in (hip, knee, ankle))
+        u, v = h - k, a - k
+        cos = (u * v).sum(axis=1) / np.linalg.norm(u, axis=1) / np.linalg.norm(v, axis=1)
+        out.append(180.0 - np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+    return np.stack(out, axis=1)
+
+
+def test_standing_knees_read_as_bent_as_real_kinect_knees_not_more() -> None:
+    """The per-session offsets are one real repetition's, all joints together (the calibration's table).
+
+    UI-PRMD's first Kinect frames (s01+s02, m01-m06) read a standing raw knee flexion of 4-27° (median per
+    movement, per side). Drawn per joint independently, the offsets of knee and ankle gave 40-70° on 3 of 6
+    seeds here, so that the filter never saw a straight leg and restarted through every squat.
+    """
+    medians = []
+    for seed in range(6):
+        result = synthesize("deep_squat", seed=seed, reps=1, noise="kinect")
+        _, centres, _ = recording_measurement(result.recording.frames[:40])
+        medians.append(np.nanmedian(_raw_knee_flexion_deg(centres), axis=0))
+    assert np.max(medians) < 30.0, np.round(medians, 1)
+    offsets = calibration_file_offsets()
+    assert len(offsets) > 50 and set(offsets[0]) == set(MODEL_JOINT_CENTRES)
+
+
+def calibration_file_offsets() -> list[dict]:
+    from kinescore.synth.kinect_model import _calibration_file
+
+    return _calibration_file("uiprmd_s01")["session_offsets_m"]

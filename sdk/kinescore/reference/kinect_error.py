@@ -211,6 +211,7 @@ class JointErrorModel:
     offset_mean_m: np.ndarray  # (3,) mean of the per-repetition constants: the offset at rest
     offset_sd_m: np.ndarray  # (3,) their SD over repetitions
     offset_robust_sd_m: np.ndarray  # (3,) the same as 1.4826 x their median absolute deviation
+    constants_m: np.ndarray  # (n_trials, 3) each repetition's constant (NaN where it has no frame of this joint)
     noise_sd_m: np.ndarray  # (3,) SD of what is left
     noise_tau_s: np.ndarray  # (3,) its AR(1) time constant
     noise_sd_by_knot_m: np.ndarray  # (k, 3) SD of what is left in the frames nearest each knot
@@ -307,6 +308,7 @@ def fit_joint(trials: Sequence[TrialErrors], joint: str) -> JointErrorModel:
         offset_mean_m=constants[used].mean(axis=0),
         offset_sd_m=constants_used.std(axis=0, ddof=1),
         offset_robust_sd_m=robust_sd,
+        constants_m=np.where(used[:, None], constants, np.nan),
         noise_sd_m=residual.std(axis=0),
         noise_tau_s=np.array([ar1_time_constant([s[:, a] for s in splits if len(s) > 2], dt) for a in range(3)]),
         noise_sd_by_knot_m=by_knot,
@@ -389,7 +391,38 @@ def preset_calibration(model: dict[str, JointErrorModel], source: str) -> dict[s
             **{key: np.round(v, 4).tolist() for key, v in table.items()},
         }
         joints[joint]["jitter_tau_s"] = joints[joint]["jitter_tau_s"][0]
-    return {"source": source, "frame": "model (X forward, Y up, Z right), metres", "joints": joints}
+    return {
+        "source": source,
+        "frame": "model (X forward, Y up, Z right), metres",
+        "joints": joints,
+        "session_offsets_m": session_offsets(model),
+    }
+
+
+# A repetition whose constant is this many robust SDs from the median on any joint and axis is a gross
+# failure of that repetition's alignment or tracking, not an offset a session would have.
+GROSS_OFFSET_SDS = 5.0
+
+
+def session_offsets(model: dict[str, JointErrorModel]) -> list[dict[str, list[float]]]:
+    """Every repetition's constants of all 15 centres together: the offsets a scripted session draws as one.
+
+    The constants of one repetition are strongly related across joints (a knee offset forward goes with
+    its ankle's: the leg is where it is, more or less). Drawn independently per joint from their SDs,
+    they made standing knees of 40-70° raw flexion in scripted sessions where UI-PRMD's first frames
+    read 4-27° (medians per movement); drawing a whole real repetition keeps that relation. Repetitions
+    missing a joint, or with a gross constant (GROSS_OFFSET_SDS), are left out.
+    """
+    joints = list(model)
+    constants = np.stack([model[j].constants_m for j in joints], axis=1)  # (n_trials, n_joints, 3)
+    median = np.nanmedian(constants, axis=0)
+    robust = np.stack([model[j].offset_robust_sd_m for j in joints])
+    with np.errstate(invalid="ignore"):
+        gross = (np.abs(constants - median) > GROSS_OFFSET_SDS * np.maximum(robust, 1e-3)).any(axis=(1, 2))
+    keep = np.isfinite(constants).all(axis=(1, 2)) & ~gross
+    return [
+        {joint: np.round(constants[k, i], 4).tolist() for i, joint in enumerate(joints)} for k in np.flatnonzero(keep)
+    ]
 
 
 __all__ = [

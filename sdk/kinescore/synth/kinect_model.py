@@ -5,7 +5,12 @@ tables are in kinect_uiprmd_s01.json beside this file, written by
 `python -m kinescore.reference.kinect_error UI-PRMD --subject 1 --out ...`). Per model joint centre,
 in the model frame (X forward, Y up, Z right):
 
-    error(t) = offset_mean + offset_sd * N(0, 1) [per session] + bias(pose(t)) + AR(1) jitter(t)
+    error(t) = offset [per session] + bias(pose(t)) + AR(1) jitter(t)
+
+The per-session offset of all 15 centres is one real repetition's, drawn whole from the calibration's
+`session_offsets_m` (the offsets of a knee and its ankle go together in real recordings; drawn apart,
+they bent scripted standing knees far more than real ones are). A calibration without that table
+draws offset_mean + offset_sd * N(0, 1) per joint.
 
 pose(t) comes from the noiseless joints: the knee flexion of a planted leg for hip, knee and ankle
 (a lifted leg counts as straight: its errors are not modelled), the arm's elevation for shoulder,
@@ -40,10 +45,32 @@ PELVIS = ("SpineBase", "HipRight", "HipLeft")
 
 
 @lru_cache(maxsize=2)
-def calibration(name: str) -> dict:
+def _calibration_file(name: str) -> dict:
     if name not in CALIBRATIONS:
         raise ValueError(f"unknown Kinect error calibration {name!r}; known: {', '.join(CALIBRATIONS)}")
-    return json.loads(CALIBRATIONS[name].read_text())["joints"]
+    return json.loads(CALIBRATIONS[name].read_text())
+
+
+def calibration(name: str) -> dict:
+    """Per model joint centre, its error tables."""
+    return _calibration_file(name)["joints"]
+
+
+def session_offset(name: str, rng: np.random.Generator) -> np.ndarray:
+    """(15, 3) model-frame offsets of one scripted session: a real repetition's, or per-joint draws."""
+    offsets = _calibration_file(name).get("session_offsets_m")
+    if offsets:
+        drawn = offsets[int(rng.integers(len(offsets)))]
+        return np.array([drawn[joint] for joint in MODEL_JOINT_CENTRES])
+    table = calibration(name)
+    draws = rng.standard_normal((len(MODEL_JOINT_CENTRES), 3))
+    pelvis = draws[MODEL_JOINT_CENTRES.index("SpineBase")]  # the pelvis moves as one
+    return np.array(
+        [
+            np.asarray(table[j]["offset_mean_m"]) + np.asarray(table[j]["offset_sd_m"]) * (pelvis if j in PELVIS else d)
+            for j, d in zip(MODEL_JOINT_CENTRES, draws, strict=True)
+        ]
+    )
 
 
 def centre_errors(name: str, observed_camera: np.ndarray, dt: float, rng: np.random.Generator) -> np.ndarray:
@@ -52,7 +79,7 @@ def centre_errors(name: str, observed_camera: np.ndarray, dt: float, rng: np.ran
     centres = camera_to_model(observed_camera[:, KINECT_OF_CENTRE])
     pose = np.nan_to_num(pose_variables(centres), nan=0.0)
     n = centres.shape[0]
-    offset_draws = rng.standard_normal((len(MODEL_JOINT_CENTRES), 3))
+    offsets = session_offset(name, rng)
     unit_noise = [ar1(rng, n, (3,), np.ones(3), dt, table[j]["jitter_tau_s"]) for j in MODEL_JOINT_CENTRES]
     source = {
         j: (MODEL_JOINT_CENTRES.index("SpineBase") if j in PELVIS else i) for i, j in enumerate(MODEL_JOINT_CENTRES)
@@ -65,8 +92,7 @@ def centre_errors(name: str, observed_camera: np.ndarray, dt: float, rng: np.ran
         bias = pose_bias(value, knots, np.asarray(t["bias_m"]))
         extra = pose_bias(value, knots, np.asarray(t["extra_sd_m"]))
         sd = np.sqrt(np.asarray(t["jitter_sd_m"]) ** 2 + extra**2)
-        offset = np.asarray(t["offset_mean_m"]) + np.asarray(t["offset_sd_m"]) * offset_draws[source[joint]]
-        errors[:, i] = offset + bias + sd * unit_noise[source[joint]]
+        errors[:, i] = offsets[i] + bias + sd * unit_noise[source[joint]]
     return errors
 
 
