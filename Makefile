@@ -4,6 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 TEST_STAMP := $(VENV)/.installed-test
+BENCH_STAMP := $(VENV)/.installed-bench
 
 .PHONY: demo test test-clients lint clean bench
 
@@ -17,7 +18,11 @@ $(STAMP): $(PY) pyproject.toml
 
 $(TEST_STAMP): $(PY) pyproject.toml
 	$(PY) -m pip install --quiet -e ".[test]"
-	touch $(TEST_STAMP) $(STAMP)
+	touch $(TEST_STAMP) $(STAMP) $(BENCH_STAMP)
+
+$(BENCH_STAMP): $(PY) pyproject.toml
+	$(PY) -m pip install --quiet -e ".[bench]"
+	touch $(BENCH_STAMP) $(STAMP)
 
 demo: $(STAMP)
 	$(VENV)/bin/kinescore demo
@@ -33,7 +38,7 @@ test-clients: $(TEST_STAMP)
 	@echo "building and testing the compiled example clients (a cold Rust build takes 10-30 min)"
 	$(PY) -m pytest -v -m clients
 
-bench: $(STAMP)
+bench: $(BENCH_STAMP)
 	$(VENV)/bin/kinescore bench speed --json
 	$(VENV)/bin/kinescore bench accuracy --json
 	$(VENV)/bin/kinescore bench latency --json

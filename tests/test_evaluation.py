@@ -8,8 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from kinescore.evaluation import kinect_own_angles, rmsd_and_cc
 from kinescore.evaluation.baselines import geometric_series, one_euro
+from kinescore.evaluation.metrics import rmsd_and_cc
+from kinescore.evaluation.uiprmd import kinect_own_angles
 from kinescore.model import BodyModel
 
 DATA = Path(__file__).parent / "data" / "uiprmd" / "Segmented Movements"

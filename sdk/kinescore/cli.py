@@ -11,6 +11,8 @@ import argparse
 import importlib
 import sys
 
+from kinescore.extras import MissingExtraError
+
 # sub-command name -> module providing register(subparsers)
 COMMANDS: dict[str, str] = {
     "synth": "kinescore.synth.cli",
@@ -64,6 +66,9 @@ def main(argv: list[str] | None = None) -> int:
         return 0 if args.command is None else 2
     try:
         return int(args.func(args) or 0)
+    except MissingExtraError as exc:  # its message is the whole line: what needs which extra, how to install it
+        print(exc, file=sys.stderr)
+        return 2
     except (CliError, ValueError, OSError) as exc:
         # Readers and validators raise errors that already name the file, line or field.
         print(f"kinescore {args.command}: error: {exc}", file=sys.stderr)

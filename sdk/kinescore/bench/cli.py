@@ -91,6 +91,9 @@ def _default_variant(variant: str | None) -> str:
 
 
 def _speed(args: argparse.Namespace) -> int:
+    from kinescore.extras import require_extra
+
+    require_extra("bench", "kinescore bench speed")
     from kinescore.bench.speed import bench_speed
 
     if args.frames < 1:

@@ -1,6 +1,7 @@
-"""Accuracy of the filter's joint angles against a marker-based reference (paper §3.5, §4): RMSD, CC, SPM."""
+"""Accuracy of the filter's joint angles against a marker-based reference (paper §3.5, §4): RMSD, CC, SPM.
 
-from kinescore.evaluation.metrics import MethodResult, rmsd_and_cc, summarise
-from kinescore.evaluation.uiprmd import evaluate_uiprmd, kinect_own_angles
-
-__all__ = ["MethodResult", "evaluate_uiprmd", "kinect_own_angles", "rmsd_and_cc", "summarise"]
+kinescore.evaluation.metrics (RMSD, CC, summaries), .uiprmd (`kinescore evaluate` on UI-PRMD:
+evaluate_uiprmd, kinect_own_angles), .baselines (the methods compared), .figures. Nothing is imported
+here: `kinescore evaluate --help` stays quick, and the [eval] extra (spm1d, OneEuroFilter) is needed
+only by the modules that use it.
+"""

@@ -22,6 +22,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from kinescore.extras import require_extra
+
+    require_extra("eval", "kinescore evaluate")
     from kinescore.evaluation.uiprmd import evaluate_uiprmd
     from kinescore.exercise.profile import load_tuning_file
 

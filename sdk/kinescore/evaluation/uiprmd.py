@@ -260,7 +260,6 @@ def spm_paired(
 ) -> dict[str, object]:
     """Per joint: spm1d paired t-test of the absolute errors, optimal vs classical (positive t: optimal worse)."""
     import spm1d
-    from spm1d.stats._datachecks import SPM1DError
 
     out: dict[str, object] = {}
     curves: dict[str, tuple[np.ndarray, np.ndarray, object]] = {}
@@ -280,7 +279,9 @@ def spm_paired(
             continue
         try:
             inference = spm1d.stats.ttest_paired(a, b).inference(0.05, two_tailed=True)
-        except SPM1DError as exc:  # e.g. both filters start from the same fit: zero variance at 0 %
+        # spm1d's data checks raise ValueError subclasses (their class lives in a private module), e.g.
+        # when both filters start from the same fit: zero variance at 0 %.
+        except ValueError as exc:
             out[joint] = {"skipped": " ".join(str(exc).split())}
             continue
         z = np.asarray(inference.z)
