@@ -17,8 +17,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 
 from kinescore.exercise.events import RepCompleted
 from kinescore.exercise.profile import Exercise, builtin_ids, load_profile, suggest
-from kinescore.sensors.frame import Frame, RecordingError
-from kinescore.sensors.readers.jsonl import FRAME_SCHEMA, _reject_constant, frame_from_json, frame_to_json
+from kinescore.sensors.frame import Frame
+from kinescore.sensors.readers.jsonl import FRAME_SCHEMA, frame_from_json, frame_to_json, parse_json
 from kinescore.session import FrameResult, RepSummary, SessionEvent, SessionStatus, SessionSummary
 
 SCHEMA_VERSION = 1
@@ -62,17 +62,9 @@ def decode_sensor_frame(payload: bytes | str, source: str = "<message>") -> Fram
     """A sensor message -> Frame; RecordingError (naming `source` and the field) if it is not one."""
     try:
         obj = orjson.loads(payload)  # 5× faster than json for the service's every frame; rejects NaN too
-    except orjson.JSONDecodeError:
-        obj = _json_or_error(payload, source)  # json says what is wrong (or reads 1e999, which orjson refuses)
+    except orjson.JSONDecodeError:  # json says what is wrong, as for a recording's line (or reads 1e999 as inf)
+        obj = parse_json(payload, source)
     return frame_from_json(obj, source=source)
-
-
-def _json_or_error(payload: bytes | str, source: str) -> Any:
-    try:
-        return json.loads(payload, parse_constant=_reject_constant)  # NaN is not JSON, as in a recording
-    except (ValueError, UnicodeDecodeError) as exc:
-        reason = exc.msg if isinstance(exc, json.JSONDecodeError) else str(exc)
-        raise RecordingError(source, f"not valid JSON: {reason}") from None
 
 
 # ------------------------------------------------------------------------------------------ session out

@@ -1,6 +1,7 @@
 """The session step: one person, one exercise profile, frames in, angles, repetitions and scores out."""
 
 from kinescore.session.results import (
+    ClockReset,
     FilterReinitialised,
     FrameResult,
     RepSummary,
@@ -14,6 +15,7 @@ from kinescore.session.results import (
 from kinescore.session.session import Session, filter_tuning
 
 __all__ = [
+    "ClockReset",
     "FilterReinitialised",
     "FrameResult",
     "RepSummary",

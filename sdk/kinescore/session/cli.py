@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from kinescore.sensors import read_recording
+from kinescore.sensors import RecordingError, read_recording
 
 
 def _common(parser: argparse.ArgumentParser) -> None:
@@ -64,7 +64,13 @@ def _run(args: argparse.Namespace):
     from kinescore.session.offline import run_recording
 
     recording = read_recording(args.recording, args.format)
-    return recording, run_recording(recording, args.exercise, overrides=args.set, height_m=args.height)
+    run = run_recording(recording, args.exercise, overrides=args.set, height_m=args.height)
+    if not run.summary.frames_used:  # a report or table of nothing would read as "0 repetitions done"
+        raise RecordingError(
+            str(args.recording),
+            f"none of its {len(recording)} frames has enough joint centres (5) to start the filter; nothing to analyse",
+        )
+    return recording, run
 
 
 def _analyze(args: argparse.Namespace) -> int:

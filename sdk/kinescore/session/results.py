@@ -2,7 +2,7 @@
 
 These are what games consume (through the transport) and what `kinescore analyze` writes; angles are
 in degrees and scores 0–100 because people read them. The exercise step's events are extended here
-with the session's own: filter re-initialised, tracking lost and regained.
+with the session's own: filter re-initialised, tracking lost and regained, clock reset.
 """
 
 from __future__ import annotations
@@ -36,8 +36,25 @@ class TrackingRegained(_SessionEvent):
     gap: float = Field(description="how long tracking was lost (s)")
 
 
+class ClockReset(_SessionEvent):
+    """The sensor's clock jumped (restarted, or a corrupt time stamp): from this frame on, the session's
+    times are the sensor's plus `offset`, so that this frame follows the previous one by one frame step."""
+
+    type: Literal["clock_reset"] = "clock_reset"
+    sensor_t: float = Field(description="the frame's time on the sensor's clock (s)")
+    jump: float = Field(description="how far the sensor's clock jumped from the previous frame (s; < 0 = back)")
+    offset: float = Field(description="added to the sensor's times from this frame on (s)")
+
+
 SessionEvent = Annotated[
-    RepStarted | RepCompleted | SetCompleted | HoldAchieved | FilterReinitialised | TrackingLost | TrackingRegained,
+    RepStarted
+    | RepCompleted
+    | SetCompleted
+    | HoldAchieved
+    | FilterReinitialised
+    | TrackingLost
+    | TrackingRegained
+    | ClockReset,
     Field(discriminator="type"),
 ]
 SESSION_EVENT_ADAPTER: TypeAdapter[SessionEvent] = TypeAdapter(SessionEvent)

@@ -4,7 +4,8 @@ A Session bundles a profile (exercise + filter tuning), the constrained EKF on t
 and the repetition detector. `push(frame)` filters the frame, feeds the joint angles to the detector
 and returns everything a game needs about that frame; `summary()` returns the whole session. A bad
 frame (out of order, no usable joint, anything the filter or detector refuses) is reported in its
-result and skipped: a live session never dies on a frame.
+result and skipped: a live session never dies on a frame. A jump of the sensor's clock (a restarted
+sensor, a corrupt time stamp) re-bases the session's clock instead of refusing every later frame.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import math
 import uuid
 from collections.abc import Iterable
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -22,6 +24,7 @@ from kinescore.model import BodyModel, derived_angles
 from kinescore.sensors import Frame
 from kinescore.sensors.mapping import CAMERA_TO_MODEL, MODEL_JOINT_CENTRES, N_JOINT_CENTRES, model_measurement
 from kinescore.session.results import (
+    ClockReset,
     FilterReinitialised,
     FrameResult,
     RepSummary,
@@ -34,6 +37,13 @@ from kinescore.session.results import (
 
 # Without a usable joint centre for this long, tracking is reported lost (a game may pause).
 TRACKING_LOST_AFTER_S = 0.5
+# A frame this far from the previous one, either way, is a jump of the sensor's clock, not time that
+# passed: one frame with t = 1e15 would otherwise make every later frame "not after the previous one".
+CLOCK_JUMP_S = 10.0
+# After a jump the frame is placed one frame step after the previous one: the last step seen (at most
+# MAX_FRAME_STEP_S), or a Kinect's 1/30 s before two frames have given one.
+DEFAULT_FRAME_STEP_S = 1.0 / 30.0
+MAX_FRAME_STEP_S = 1.0
 
 
 def filter_tuning(tuning: TuningProfile) -> FilterTuning:
@@ -99,6 +109,8 @@ class Session:
         self._reinitialisations = 0
         self._t_first: float | None = None
         self._t_last: float | None = None
+        self._clock_offset = 0.0  # session time = sensor time + offset (changed by a clock jump)
+        self._frame_step = DEFAULT_FRAME_STEP_S
         self._last_measured: float | None = None
         self._tracking_lost = False
         self._reps: list[RepCompleted] = []
@@ -129,12 +141,33 @@ class Session:
             return self._skip(t, "the session is finished; frame ignored", count_error=False)
         if not isinstance(frame, Frame):
             return self._skip(t, f"not a kinescore Frame: {type(frame).__name__}")
-        if self._t_last is not None and t <= self._t_last:
-            return self._skip(t, f"frame at t={t:.4f} s is not after the previous frame (t={self._t_last:.4f} s)")
+        reset = None
+        if self._t_last is not None:
+            t += self._clock_offset
+            step = t - self._t_last
+            if abs(step) > CLOCK_JUMP_S:
+                reset = self._reset_clock(frame.t, step)
+                t = self._t_last + self._frame_step
+            elif step <= 0.0:
+                return self._skip(t, f"frame at t={t:.4f} s is not after the previous frame (t={self._t_last:.4f} s)")
+            else:
+                self._frame_step = min(step, MAX_FRAME_STEP_S)
+        if t != frame.t:
+            frame = Frame.checked(t, frame.positions, frame.tracking)
         try:
-            return self._push(frame)
+            result = self._push(frame)
         except Exception as exc:  # a frame must never kill a live session
             return self._skip(t, f"frame at t={t:.4f} s could not be used: {exc}")
+        if reset is not None:
+            result.events.insert(0, reset)
+        return result
+
+    def _reset_clock(self, sensor_t: float, jump: float) -> ClockReset:
+        """Re-base the session's clock so that the frame at `sensor_t` follows the previous one by one step."""
+        assert self._t_last is not None
+        t = self._t_last + self._frame_step
+        self._clock_offset = t - sensor_t
+        return ClockReset(t=t, sensor_t=sensor_t, jump=jump, offset=self._clock_offset)
 
     def _push(self, frame: Frame) -> FrameResult:
         # Results are built with model_construct: every field comes from this code, already of its type,
@@ -231,10 +264,12 @@ class Session:
         return self.summary()
 
     @property
-    def progress(self) -> tuple[str, int, int, float | None]:
+    def progress(self) -> tuple[Literal["waiting", "running", "finished"], int, int, float | None]:
         """(state, reps done, reps target, mean score): what `status()` says but the time; a live service
         compares it after every frame and publishes a status when it changes."""
-        state = "finished" if self.done else ("running" if self._frames_used else "waiting")
+        state: Literal["waiting", "running", "finished"] = (
+            "finished" if self.done else ("running" if self._frames_used else "waiting")
+        )
         return state, self._counted, self._reps_target, self._score_sum / self._counted if self._counted else None
 
     def status(self) -> SessionStatus:
@@ -262,7 +297,7 @@ class Session:
             exercise=self.exercise,
             frames=self._frames,
             frames_used=self._frames_used,
-            duration_s=(self._t_last - self._t_first) if self._t_first is not None else 0.0,
+            duration_s=self._t_last - self._t_first if self._t_first is not None and self._t_last is not None else 0.0,
             reps_target=self.reps_target,
             counted=len(counted),
             partial=len(reps) - len(counted),

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import gzip
 import math
+import zlib
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -38,6 +39,20 @@ TYPICAL_BONE_M = 0.25
 PLAUSIBLE_BONE_M = (0.04, 1.0)
 # A Kinect v2 tracks bodies up to 4.5 m away; allow a generous margin for other depth sensors.
 MAX_PLAUSIBLE_DEPTH_M = 12.0
+# No value of a skeleton file is this large: positions in m, cm or mm, angles in degrees, pixels, states.
+# Refusing larger ones where they are read keeps 1e300 out of the arithmetic (overflow, then NaN) below.
+MAX_ABS_VALUE = 1e6
+# Error messages quote at most this many characters of an offending value.
+SHOWN_CHARS = 40
+
+
+def shown(value: Any) -> str:
+    """repr(value) for an error message, cut to SHOWN_CHARS (a value may be megabytes long)."""
+    try:
+        text = repr(value.strip() if isinstance(value, str) else value)
+    except ValueError:  # an integer with more digits than Python converts to text
+        return "an integer of thousands of digits"
+    return text if len(text) <= SHOWN_CHARS else f"{text[: SHOWN_CHARS - 5]}...{text[-3:]} ({len(text)} characters)"
 
 
 def read_lines(path: str | Path) -> list[str]:
@@ -58,7 +73,7 @@ def read_lines(path: str | Path) -> list[str]:
         raise RecordingError(str(path), "is a directory, not a recording file") from None
     except UnicodeDecodeError as exc:
         raise RecordingError(str(path), f"not a text file (undecodable byte at offset {exc.start})") from None
-    except (OSError, EOFError) as exc:
+    except (OSError, EOFError, zlib.error) as exc:  # a corrupt or truncated .gz is one of these
         raise RecordingError(str(path), f"cannot be read: {exc}") from None
     text = text.removeprefix("\ufeff")
     lines = text.splitlines()
@@ -68,14 +83,22 @@ def read_lines(path: str | Path) -> list[str]:
 
 
 def parse_float(token: str, source: str, line: int, what: str) -> float:
-    """One number of a text row; 'nan' is accepted (a missing value), anything else non-numeric is not."""
+    """One number of a text row; 'nan' is accepted (a missing value), anything else non-numeric is not,
+    nor a number beyond MAX_ABS_VALUE."""
     try:
         value = float(token)
     except ValueError:
-        raise RecordingError(source, f"{what}: {token.strip()!r} is not a number", line) from None
+        raise RecordingError(source, f"{what}: {shown(token)} is not a number", line) from None
     if math.isinf(value):
-        raise RecordingError(source, f"{what}: infinite value {token.strip()!r}", line)
+        raise RecordingError(source, f"{what}: infinite value {shown(token)}", line)
+    if abs(value) > MAX_ABS_VALUE:
+        raise RecordingError(source, f"{what}: {shown(token)} is out of range {out_of_range()}", line)
     return value
+
+
+def out_of_range() -> str:
+    """Why a value beyond MAX_ABS_VALUE is refused, for the message."""
+    return f"(beyond ±{MAX_ABS_VALUE:g}: no position, angle or pixel of a skeleton is that large)"
 
 
 def parse_numeric_rows(
@@ -126,13 +149,13 @@ def kinect_column_name(values_per_joint: int, value_names: Sequence[str]) -> Cal
 
 def check_times(source: str, times: np.ndarray, line_numbers: Sequence[int | None]) -> None:
     """Times must be finite and strictly increasing; the error names the first offending line."""
-    for i, t in enumerate(times):
-        if not np.isfinite(t):
+    for i, t in enumerate(times.tolist()):  # Python floats: their repr is 1.5, not np.float64(1.5)
+        if not math.isfinite(t):
             raise RecordingError(source, f"time {t!r} is not a finite number", line_numbers[i])
         if i and t <= times[i - 1]:
             raise RecordingError(
                 source,
-                f"time {t!r} s is not after the previous frame's {times[i - 1]!r} s (frames out of order)",
+                f"time {t!r} s is not after the previous frame's {float(times[i - 1])!r} s (frames out of order)",
                 line_numbers[i],
             )
 
@@ -145,14 +168,15 @@ def check_metres(source: str, positions: np.ndarray, tracking: np.ndarray | None
     """Refuse positions that are evidently not in metres (e.g. millimetres or centimetres).
 
     Looks at the median length of a few reference bones and the median distance of the joints from
-    the camera over the whole recording; a frame with no joint is ignored.
+    the camera over the whole recording; a frame with no joint is ignored, a recording without any
+    joint in any frame is refused (there is nothing in it to analyse).
     """
     positions = np.asarray(positions, dtype=float)
     present = np.isfinite(positions).all(axis=-1)
     if tracking is not None:
         present &= np.asarray(tracking) != TrackingState.NOT_TRACKED
     if not present.any():
-        return
+        raise RecordingError(source, f"no joint is tracked in any of its {len(positions)} frames (nothing to analyse)")
     bones = positions[:, _BONE_INDEX[:, 1]] - positions[:, _BONE_INDEX[:, 0]]
     bone_present = present[:, _BONE_INDEX[:, 1]] & present[:, _BONE_INDEX[:, 0]]
     bone_lengths = np.linalg.norm(bones, axis=-1)[bone_present]
@@ -233,7 +257,7 @@ def tracking_from_numbers(
         row, joint = (int(i) for i in np.argwhere(~valid)[0])
         raise RecordingError(
             source,
-            f"{column_of_joint(joint)}: tracking state {states[row, joint]!r} is not 0, 1 or 2",
+            f"{column_of_joint(joint)}: tracking state {float(states[row, joint]):g} is not 0, 1 or 2",
             line_numbers[row],
         )
     return states.astype(np.int8)

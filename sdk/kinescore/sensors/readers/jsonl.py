@@ -8,7 +8,8 @@ recording's metadata. The full specification is in docs/formats.md; in short:
     {"schema": 1, "t": 0.0, "joints": {"SpineBase": [0.31, -0.58, 3.07], ...},
      "tracking": {"SpineBase": "tracked", ...}}
 
-Positions are metres in Kinect camera space; a joint left out (or all-null) is NOT_TRACKED.
+Positions are metres in Kinect camera space; a joint left out (or all-null, or the Kinect's (0, 0, 0))
+is NOT_TRACKED.
 `write_jsonl` writes floats with Python's shortest exact repr, so reading back is bit-exact.
 """
 
@@ -24,7 +25,14 @@ import numpy as np
 
 from kinescore.sensors.frame import Frame, Recording, RecordingError
 from kinescore.sensors.kinect import KINECT_INDEX, KINECT_JOINTS, N_KINECT_JOINTS, TrackingState
-from kinescore.sensors.readers._common import check_metres, check_times, read_lines
+from kinescore.sensors.readers._common import (
+    MAX_ABS_VALUE,
+    check_metres,
+    check_times,
+    out_of_range,
+    read_lines,
+    shown,
+)
 
 FRAME_SCHEMA = 1
 HEADER_KEY = "kinescore_recording"
@@ -39,6 +47,11 @@ TRACKING_BY_NAME: dict[str, TrackingState] = {name: state for state, name in TRA
 FRAME_KEYS = ("schema", "t", "joints", "tracking", "extra")
 HEADER_KEYS = (HEADER_KEY, "units", "coordinates", "rate_hz", "source", "source_format", "metadata")
 UNIT_SCALE: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+# A frame time beyond this is no clock in seconds (Unix time is 1.7e9 s; milliseconds would be 1.7e12), and
+# at 1e15 s a float cannot tell 30 Hz frames apart.
+MAX_ABS_TIME_S = 1e11
+# No skeleton sensor delivers frames faster than this; a larger rate (or 1e-300 s steps) is an error.
+MAX_RATE_HZ = 10_000.0
 
 
 def _closest(word: str, choices: tuple[str, ...] | list[str]) -> str:
@@ -73,14 +86,30 @@ def frame_to_json(frame: Frame) -> dict[str, Any]:
     return {"schema": FRAME_SCHEMA, "t": frame.t, "joints": joints, "tracking": tracking}
 
 
+def _number(value: Any) -> float | None:
+    """A JSON number as a float, or None if it is not one (a bool, a string ..., an integer beyond float)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return None
+    try:
+        return float(value)
+    except OverflowError:  # an integer literal of hundreds of digits
+        return None
+
+
 def _coordinate(value: Any, source: str, line: int | None, where: str) -> float:
     if value is None:
         return math.nan
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise RecordingError(source, f"{where}: {value!r} is not a number or null", line)
-    if math.isinf(value):
+    number = _number(value)
+    if number is None:
+        too_long = isinstance(value, int) and not isinstance(value, bool)
+        raise RecordingError(
+            source, f"{where}: {shown(value)} is {'out of range' if too_long else 'not a number or null'}", line
+        )
+    if math.isinf(number):
         raise RecordingError(source, f"{where}: infinite coordinate", line)
-    return float(value)
+    if abs(number) > MAX_ABS_VALUE:
+        raise RecordingError(source, f"{where}: {number:g} is out of range {out_of_range()}", line)
+    return number
 
 
 _FRAME_KEY_SET = frozenset(FRAME_KEYS)
@@ -121,10 +150,16 @@ def _well_formed_frame(obj: Any, unit_scale: float) -> Frame | None:
     positions = _NOWHERE.copy()
     if index:
         values = np.array(list(joints.values()), dtype=np.float64)
-        if not (math.isfinite(t) and np.isfinite(values).all()):
+        # (NaN and inf fail the comparison too)
+        if not (abs(t) <= MAX_ABS_TIME_S and (np.abs(values) <= MAX_ABS_VALUE).all()):
             return None
         positions[index] = values * unit_scale if unit_scale != 1.0 else values
-    elif not math.isfinite(t):
+        absent = ~values.any(axis=1)  # the Kinect's (0, 0, 0): a joint it did not deliver
+        if absent.any():
+            rows = np.asarray(index)[absent]
+            positions[rows] = np.nan
+            tracking[rows] = TrackingState.NOT_TRACKED
+    elif not abs(t) <= MAX_ABS_TIME_S:
         return None
     return Frame.checked(t, positions, tracking)  # every joint given is finite: no NaN row is tracked
 
@@ -145,9 +180,13 @@ def _checked_frame(obj: Any, source: str, line: int | None, unit_scale: float) -
         raise RecordingError(source, f"frame schema {schema!r} is not supported (this SDK reads {FRAME_SCHEMA})", line)
     if "t" not in obj:
         raise RecordingError(source, "frame has no time field 't' (seconds)", line)
-    t = obj["t"]
-    if isinstance(t, bool) or not isinstance(t, int | float) or not math.isfinite(t):
-        raise RecordingError(source, f"field 't': {t!r} is not a finite number of seconds", line)
+    t = _number(obj["t"])
+    if t is None or not math.isfinite(t):
+        raise RecordingError(source, f"field 't': {shown(obj['t'])} is not a finite number of seconds", line)
+    if abs(t) > MAX_ABS_TIME_S:
+        raise RecordingError(
+            source, f"field 't': {t:g} s is out of range (beyond ±{MAX_ABS_TIME_S:g} s; not seconds?)", line
+        )
     joints = obj.get("joints")
     if not isinstance(joints, dict):
         raise RecordingError(source, "frame needs a 'joints' object mapping joint names to [x, y, z]", line)
@@ -161,22 +200,24 @@ def _checked_frame(obj: Any, source: str, line: int | None, unit_scale: float) -
         if name not in KINECT_INDEX:
             raise RecordingError(source, f"joints: unknown joint {name!r}{_closest(name, KINECT_JOINTS)}", line)
         if not isinstance(xyz, list) or len(xyz) != 3:
-            raise RecordingError(source, f"joints.{name}: expected [x, y, z], got {xyz!r}", line)
+            raise RecordingError(source, f"joints.{name}: expected [x, y, z], got {shown(xyz)}", line)
         index = KINECT_INDEX[name]
-        positions[index] = [_coordinate(v, source, line, f"joints.{name}[{k}]") * unit_scale for k, v in enumerate(xyz)]
-        tracking[index] = TrackingState.TRACKED
+        xyz_m = [_coordinate(v, source, line, f"joints.{name}[{k}]") * unit_scale for k, v in enumerate(xyz)]
+        if xyz_m != [0.0, 0.0, 0.0]:  # the Kinect's (0, 0, 0) is a joint it did not deliver
+            positions[index] = xyz_m
+            tracking[index] = TrackingState.TRACKED
     for name, state in tracking_obj.items():
         if name not in KINECT_INDEX:
             raise RecordingError(source, f"tracking: unknown joint {name!r}{_closest(name, KINECT_JOINTS)}", line)
-        if state not in TRACKING_BY_NAME:
+        if not isinstance(state, str) or state not in TRACKING_BY_NAME:
             raise RecordingError(
                 source,
-                f"tracking.{name}: {state!r} is not one of {', '.join(repr(s) for s in TRACKING_BY_NAME)}",
+                f"tracking.{name}: {shown(state)} is not one of {', '.join(repr(s) for s in TRACKING_BY_NAME)}",
                 line,
             )
         if name in joints:
             tracking[KINECT_INDEX[name]] = TRACKING_BY_NAME[state]
-    return Frame(float(t), positions, tracking)
+    return Frame(t, positions, tracking)  # Frame makes a joint with a NaN coordinate NOT_TRACKED
 
 
 def _json_default(value: Any) -> Any:
@@ -214,16 +255,25 @@ def _parse_header(obj: dict[str, Any], source: str, line: int) -> tuple[float, d
     """Validate a header line; returns the unit scale to metres and the header."""
     _unknown_keys(obj, HEADER_KEYS, "header", source, line)
     if obj[HEADER_KEY] != HEADER_VERSION:
-        raise RecordingError(source, f"header version {obj[HEADER_KEY]!r} is not supported (expected 1)", line)
+        raise RecordingError(source, f"header version {shown(obj[HEADER_KEY])} is not supported (expected 1)", line)
     units = obj.get("units", "m")
-    if units not in UNIT_SCALE:
-        raise RecordingError(source, f"header 'units': {units!r} is not one of {', '.join(UNIT_SCALE)}", line)
+    if not isinstance(units, str) or units not in UNIT_SCALE:
+        raise RecordingError(source, f"header 'units': {shown(units)} is not one of {', '.join(UNIT_SCALE)}", line)
     coordinates = obj.get("coordinates", COORDINATES)
     if coordinates != COORDINATES:
-        raise RecordingError(source, f"header 'coordinates': {coordinates!r}; only {COORDINATES!r} is supported", line)
+        raise RecordingError(
+            source, f"header 'coordinates': {shown(coordinates)}; only {COORDINATES!r} is supported", line
+        )
     rate = obj.get("rate_hz")
-    if rate is not None and (isinstance(rate, bool) or not isinstance(rate, int | float) or not rate > 0):
-        raise RecordingError(source, f"header 'rate_hz': {rate!r} is not a positive number", line)
+    if rate is not None:
+        rate = _number(rate)
+        if rate is None or not 0 < rate <= MAX_RATE_HZ:
+            raise RecordingError(
+                source,
+                f"header 'rate_hz': {shown(obj['rate_hz'])} is not a frame rate (0 < rate <= {MAX_RATE_HZ:g} Hz)",
+                line,
+            )
+        obj = {**obj, "rate_hz": rate}
     metadata = obj.get("metadata", {})
     if not isinstance(metadata, dict):
         raise RecordingError(source, "header 'metadata' must be an object", line)
@@ -232,6 +282,20 @@ def _parse_header(obj: dict[str, Any], source: str, line: int) -> tuple[float, d
 
 def _reject_constant(token: str) -> float:
     raise ValueError(f"{token} is not valid JSON (write null for a missing coordinate)")
+
+
+def parse_json(text: str | bytes, source: str, line: int | None = None) -> Any:
+    """One JSON text (a JSONL line, a sensor message) -> its value; RecordingError saying why it is not JSON.
+
+    NaN and Infinity are refused as in any JSON; so is nesting deeper than Python's recursion limit.
+    """
+    try:
+        return json.loads(text, parse_constant=_reject_constant)
+    except RecursionError:
+        raise RecordingError(source, "not valid JSON: nested too deeply", line) from None
+    except ValueError as exc:  # JSONDecodeError, UnicodeDecodeError, an integer of too many digits
+        reason = exc.msg if isinstance(exc, json.JSONDecodeError) else str(exc)
+        raise RecordingError(source, f"not valid JSON: {reason}", line) from None
 
 
 def read_jsonl(path: str | Path) -> Recording:
@@ -245,11 +309,7 @@ def read_jsonl(path: str | Path) -> Recording:
     for number, raw in enumerate(lines, start=1):
         if not raw.strip():
             continue
-        try:
-            obj = json.loads(raw, parse_constant=_reject_constant)
-        except ValueError as exc:
-            reason = exc.msg if isinstance(exc, json.JSONDecodeError) else str(exc)
-            raise RecordingError(source, f"not valid JSON: {reason}", number) from None
+        obj = parse_json(raw, source, number)
         if isinstance(obj, dict) and HEADER_KEY in obj:
             if frames or header:
                 raise RecordingError(source, "a header line may only be the first line", number)
@@ -269,7 +329,12 @@ def read_jsonl(path: str | Path) -> Recording:
             metadata.setdefault(f"original_{key}", header[key])
     rate = header.get("rate_hz")
     if rate is None and len(times) > 1:
-        rate = float(1.0 / np.median(np.diff(times)))
+        step = float(np.median(np.diff(times)))
+        if step < 1.0 / MAX_RATE_HZ:
+            raise RecordingError(
+                source, f"frames are {step:.3g} s apart (median): faster than any skeleton sensor ({MAX_RATE_HZ:g} Hz)"
+            )
+        rate = 1.0 / step
         metadata["rate_hz_estimated"] = True
     return Recording(
         frames, source=source, format="jsonl", rate_hz=None if rate is None else float(rate), metadata=metadata

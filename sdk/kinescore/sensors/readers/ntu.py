@@ -27,6 +27,7 @@ from kinescore.sensors.readers._common import (
     evenly_timed_recording,
     parse_float,
     read_lines,
+    shown,
     tracking_from_numbers,
     zero_joints_to_nan,
 )
@@ -81,7 +82,7 @@ class _Cursor:
         try:
             value = int(fields[0])
         except ValueError:
-            raise RecordingError(self.source, f"{expecting}: {fields[0]!r} is not an integer", number) from None
+            raise RecordingError(self.source, f"{expecting}: {shown(fields[0])} is not an integer", number) from None
         if value < 0 or (exact is not None and value != exact):
             wanted = f" (expected {exact})" if exact is not None else ""
             raise RecordingError(self.source, f"{expecting} is {value}{wanted}", number)
