@@ -150,13 +150,13 @@ def test_tuning_profile_maps_onto_the_filter() -> None:
     )
 
 
-def test_sessions_do_not_share_mutable_kinematics(keraal) -> None:
-    # The service steps sessions from several threads; each filter step writes its model's Pinocchio
-    # Data and scratch buffers, so no two sessions may hold the same model.
+def test_sessions_share_the_model_and_not_its_workspace(keraal) -> None:
+    # The service steps sessions from several threads: they share one immutable model, and each step
+    # computes in its thread's own Pinocchio Data (kinescore.model.body), so concurrent sessions agree.
     import threading
 
     first, second = Session("trunk_tilt_frontal"), Session("trunk_tilt_frontal")
-    assert first.model is not second.model
+    assert first.model is second.model and first.filter.kin is second.filter.kin
     expected = Session("trunk_tilt_frontal")
     for frame in keraal.frames:
         last_expected = expected.push(frame)

@@ -9,10 +9,14 @@ reduces to clamping the violated components of the unconstrained a-posteriori es
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve
+
+from kinescore.filter import kernels
+from kinescore.model import BodyModel
 
 _NO_CORRECTION = np.zeros(0)  # correction of a projection that moved nothing (every component 0)
 _NOTHING_MOVED = np.zeros(0, dtype=np.intp)
@@ -35,6 +39,12 @@ class Bounds:
     upper: np.ndarray
     names: tuple[str, ...]
     size: int  # length of the state vector
+    # Derived in __post_init__: the bounds over the whole state (±inf where unconstrained), one
+    # comparison per side and no gather, and each component's constraint names.
+    lower_full: np.ndarray = field(init=False, repr=False)
+    upper_full: np.ndarray = field(init=False, repr=False)
+    lower_names: tuple[str, ...] = field(init=False, repr=False)
+    upper_names: tuple[str, ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         if not (np.all(np.isfinite(self.lower)) and np.all(np.isfinite(self.upper))):
@@ -42,7 +52,6 @@ class Bounds:
         if np.any(self.lower >= self.upper):
             bad = [n for n, lo, hi in zip(self.names, self.lower, self.upper, strict=True) if lo >= hi]
             raise ValueError(f"empty constraint interval for {bad}")
-        # Bounds over the whole state (±inf where unconstrained): one comparison per side, no gather.
         lower_full, upper_full = np.full(self.size, -np.inf), np.full(self.size, np.inf)
         lower_full[self.index], upper_full[self.index] = self.lower, self.upper
         names_full = [""] * self.size
@@ -59,6 +68,26 @@ class Bounds:
         where = np.searchsorted(self.index, state_index)
         lo[where], hi[where] = lower, upper
         return Bounds(self.index, lo, hi, self.names, self.size)
+
+    def clamp(
+        self, x: np.ndarray, n_coords: int, moved: np.ndarray, delta: np.ndarray, below: np.ndarray
+    ) -> tuple[int, tuple[str, ...]]:
+        """Clamp a CEKF state `x` into the bounds in place, limits inelastic (kernels.clamp); returns how
+        many components moved and the names of their constraints. `moved`, `delta`, `below` (one per
+        state component): the caller's scratch, where the kernel leaves which components moved, by how
+        much, and to which side.
+
+        The projection puts an angle on its bound but would leave θ̇ and θ̈ as the unconstrained update
+        left them; a velocity still pointing out of the range carries every prediction back beyond the
+        limit, so the estimate stayed pinned there after the real joint had come back (seen on real deep
+        squats, where the Kinect knee passes its limit). Their outward parts are zeroed.
+        """
+        k = kernels.clamp(x, self.lower_full, self.upper_full, n_coords, moved, delta, below)
+        if not k:
+            return 0, ()
+        lower, upper = self.lower_names, self.upper_names
+        sides = below[:k].tolist()
+        return k, tuple(lower[i] if b else upper[i] for i, b in zip(moved[:k].tolist(), sides, strict=True))
 
     def satisfied(self, state: np.ndarray, tolerance: float = 0.0) -> bool:
         values = state[self.index]
@@ -98,8 +127,28 @@ class Bounds:
             active_below |= new_below
             active_above |= new_above
         projected = np.minimum(np.maximum(projected, lower), upper)
-        active = np.flatnonzero(active_below | active_above)
-        return Projection(projected, state - projected, self._active_names(active, active_below), np.arange(state.size))
+        names = self._active_names(np.flatnonzero(active_below | active_above), active_below)
+        return Projection(projected, state - projected, names, np.arange(state.size))
+
+
+def coordinate_bounds(model: BodyModel, joint_limits: Mapping[str, tuple[float, float]], n_state: int) -> Bounds:
+    """The CEKF's bounds: the model's joint limits, some replaced (`joint_limits`, radians, by coordinate
+    name), and placeholder length bounds until the first fit sets them around the initial estimate."""
+    nc, nl = model.n_coords, model.n_lengths
+    lower, upper = model.lower.copy(), model.upper.copy()
+    for name, (lo, hi) in joint_limits.items():
+        try:
+            i = model.index(name)
+        except KeyError as exc:
+            raise ValueError(f"joint_limits[{name!r}]: {exc.args[0]}") from None
+        lower[i], upper[i] = lo, hi
+    return Bounds(
+        np.concatenate([np.arange(nc), 3 * nc + np.arange(nl)]),
+        np.concatenate([lower, np.full(nl, 1e-3)]),
+        np.concatenate([upper, np.full(nl, 10.0)]),
+        tuple(model.coordinate_names) + tuple(model.length_names),
+        n_state,
+    )
 
 
 def restricted_gain(gain: np.ndarray, innovation: np.ndarray, s_factor: tuple, correction: np.ndarray) -> np.ndarray:

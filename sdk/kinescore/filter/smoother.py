@@ -16,8 +16,8 @@ from dataclasses import replace
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve
 
-from kinescore.filter.cekf import FilterOutput, StepRecord
 from kinescore.filter.noise import transition
+from kinescore.filter.records import FilterOutput, StepRecord
 
 
 def rts_smooth(history: list[StepRecord], n_coords: int, n_lengths: int) -> np.ndarray:

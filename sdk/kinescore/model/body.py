@@ -269,6 +269,18 @@ class BodyModel:
         tree = self.tree
         return report(params, last, tree.ball_params, tree.ball_signs, self._lower_all, self._upper_all)
 
+    def reported_motion(
+        self, params: np.ndarray, velocities: np.ndarray, previous: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """`reported(params, previous)` and the coordinates' rates in the reported angles, by a 1 ms
+        step along `velocities` (n_coords; rad/s, m/s)."""
+        reported = self.reported(params, previous)
+        step = 1e-3
+        ahead = np.array(params, dtype=float)
+        ahead[: self.n_coords] += step * velocities
+        rates = (self.reported(ahead, reported)[: self.n_coords] - reported[: self.n_coords]) / step
+        return reported, rates
+
     def anatomical_shoulders(self, series: np.ndarray) -> np.ndarray:
         """(n, n_params) reported parameters (Z-X-Y shoulders) with every shoulder triple moved onto its
         anatomical Euler branch (kinescore.model.shoulder), as the filter reports them: the same

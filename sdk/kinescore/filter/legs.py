@@ -1,0 +1,132 @@
+"""The physical priors of the legs: segment lengths held once learnt, and planted feet.
+
+A person's segment lengths do not change during a session, and in most exercises the feet stay on the
+floor; the Kinect, though, is worst exactly where a squat folds the legs (its ankles rise, its knees
+wander 20-50 cm). While both legs stand straight the filter learns the lengths; after
+`length_learning_s` of that it holds them (ConstrainedEKF collapses their covariance), and from then
+on the ankle of a planted leg that the Kinect cannot be believed for is measured at its foot's place
+(docs/filter.md, "Real Kinect legs"). `LegPriors` keeps that state for one filter and rewrites each
+frame's measurement accordingly.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from kinescore.filter.tuning import FilterTuning
+from kinescore.sensors.mapping import MODEL_JOINT_CENTRES, N_JOINT_CENTRES
+
+# A leg counts as standing while its raw hip-knee-ankle angle is within this of straight. The UI-PRMD
+# Kinect reads standing knees at 4-44° (subject 2's sit-to-stand starts at 34-40°); chosen on subject 1
+# (deep squat / sit-to-stand mean RMSD 17.5 / 20.2° at 45°, 19.1 / 21.2° at 60°). A planted foot's
+# place follows its Kinect ankle over about CONTACT_FOLLOW_S while the leg stands.
+CONTACT_STRAIGHT_RAD = np.radians(45.0)
+# A Kinect ankle more than this above its foot's place is not believed for a planted foot (at the end of
+# a UI-PRMD squat the Kinect ankles are still 10-20 cm up while the raw knees read 30-44°).
+CONTACT_LIFT_M = 0.1
+CONTACT_FOLLOW_S = 0.2
+LEG_SIDES = ("Right", "Left")
+
+
+class LegPriors:
+    """One filter's learnt-lengths and foot-contact state (FilterTuning.length_learning_s, foot_contact)."""
+
+    def __init__(self, tuning: FilterTuning) -> None:
+        self.length_learning_s = tuning.length_learning_s
+        # Lengths learnt since the last full start, then held; feet anchored then.
+        self.lengths_settled = False
+        # (hip, knee, ankle) rows of both legs; which of them are planted, and where those feet stand
+        # (NaN until seen standing); since when both legs have been straight without a break.
+        self.legs = np.array(
+            [[MODEL_JOINT_CENTRES.index(f"{joint}{side}") for joint in ("Hip", "Knee", "Ankle")] for side in LEG_SIDES],
+            dtype=np.intp,
+        )
+        self.planted = np.array([side.lower() in tuning.foot_contact for side in LEG_SIDES])
+        self.anchors = np.full((len(LEG_SIDES), 3), np.nan)
+        self.standing_since: float | None = None
+        # Joint centres whose own innovation may restart the filter (kernels.update), and the ankles
+        # measured at their foot's place in this frame (R = contact_sd_m² there).
+        self.monitored_all = np.ones(N_JOINT_CENTRES, dtype=np.bool_)
+        self.monitored = self.monitored_all
+        self.contact_now = np.zeros(N_JOINT_CENTRES, dtype=np.bool_)
+
+    def forget(self) -> None:
+        """A full start (maybe another person): lengths to learn again, no foot placed."""
+        self.lengths_settled = False
+        self.anchors[:] = np.nan
+        self.standing_since = None
+        self.contact_now[:] = False
+        self.monitored = self.monitored_all
+
+    def observe(
+        self,
+        t: float,
+        t_previous: float,
+        centres: np.ndarray,
+        usable: np.ndarray,
+        inferred: np.ndarray,
+        n_used: int,
+    ) -> tuple[np.ndarray, int, bool]:
+        """This frame's measurement with the priors applied: (centres, n_used, whether to hold the
+        lengths from now on); `usable` and `inferred` are updated in place.
+
+        A leg is standing while its raw hip-knee-ankle angle is within CONTACT_STRAIGHT_RAD of straight
+        (all three centres tracked). Once both legs have stood for length_learning_s without a break,
+        the lengths are held: a person walking in, or starting mid-squat, does not fix lengths learnt
+        from a bent leg. A planted foot's place follows its Kinect ankle while that leg is straight and
+        that ankle is within CONTACT_LIFT_M of its height (an average over ~CONTACT_FOLLOW_S: the person
+        may shuffle between repetitions) and stays put otherwise; once the lengths are held, the ankle
+        of a planted leg that is bent, or whose Kinect ankle is raised or missing, is measured at that
+        place, with contact_sd_m, instead of where the Kinect puts it (the Kinect ankle of a folded leg
+        is where it is worst). A straight leg is measured as it comes: near full extension the knee
+        angle that the hip, the ankle and the lengths give is ill-conditioned (a length 2 cm long reads
+        a standing knee 30° bent), and there the Kinect knee is good.
+        """
+        legs = self.legs
+        hip, knee, ankle = (centres[legs[:, k]] for k in range(3))
+        thigh, shank = hip - knee, ankle - knee
+        cosine = -np.einsum("ij,ij->i", thigh, shank) / (
+            np.linalg.norm(thigh, axis=1) * np.linalg.norm(shank, axis=1) + 1e-12
+        )
+        tracked = usable[legs].all(axis=1) & ~inferred[legs].any(axis=1)
+        straight = tracked & (cosine >= np.cos(CONTACT_STRAIGHT_RAD))  # NaN compares False
+        settle = False
+        if straight.all():
+            since = t if self.standing_since is None else self.standing_since
+            self.standing_since = since
+            learning = self.length_learning_s
+            if not self.lengths_settled and learning is not None and t - since >= learning:
+                self.lengths_settled = settle = True
+        else:
+            self.standing_since = None
+        if not self.planted.any():
+            return centres, n_used, settle
+        weight = min(1.0, (t - t_previous) / CONTACT_FOLLOW_S)
+        # Height of each Kinect ankle above its foot's place (NaN where either is unknown).
+        lift = ankle[:, 1] - self.anchors[:, 1]
+        with np.errstate(invalid="ignore"):
+            grounded = lift <= CONTACT_LIFT_M  # not above the place (a first place taken mid-step is high)
+        raised = ~grounded  # above the place, or no Kinect ankle at all
+        for leg in np.flatnonzero(straight & self.planted):
+            if not np.isfinite(self.anchors[leg, 0]):
+                self.anchors[leg] = ankle[leg]
+            elif grounded[leg]:  # the foot may land at a new place, at the same height or lower
+                self.anchors[leg] += weight * (ankle[leg] - self.anchors[leg])
+        known = np.isfinite(self.anchors[:, 0])
+        anchored = self.planted & known & self.lengths_settled & (~straight | raised)
+        self.contact_now[:] = False
+        self.monitored = self.monitored_all
+        if not anchored.any():
+            return centres, n_used, settle
+        rows = legs[anchored, 2]
+        self.contact_now[rows] = True
+        # The knee of an anchored leg does not restart the filter through the one-joint rules: the hip,
+        # the anchor and the held lengths fix it, and the Kinect knee of a folded leg is 20-50 cm off.
+        self.monitored = self.monitored_all.copy()
+        self.monitored[legs[anchored, 1]] = False
+        centres = centres.copy()
+        n_used += int((~usable[rows]).sum())
+        centres[rows] = self.anchors[anchored]
+        usable[rows] = True
+        inferred[rows] = False
+        return centres, n_used, settle

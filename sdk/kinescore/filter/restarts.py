@@ -1,0 +1,162 @@
+"""How the CEKF starts and when it starts again: the one-frame fit, the anatomical Euler branch, the
+divergence rules, and the repair of a covariance that round-off made indefinite.
+
+The filter starts (paper §3.4) from a one-frame kinematic fit; joint centres do not pick an Euler
+branch, so the start and every later estimate at a limit are moved onto the anatomical twin of each
+ball joint. It starts again after a dropout, or when its innovations say it has lost the person
+(`Divergence`: docs/filter.md, "Measurements as they come: dropouts, divergence, order").
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+from scipy.linalg import eigh
+from scipy.linalg.lapack import dpotrf
+from scipy.stats import chi2
+
+from kinescore.filter.constraints import Bounds
+from kinescore.filter.tuning import FilterTuning
+from kinescore.model import BodyModel
+from kinescore.model.coordinates import DEFAULT_HEIGHT_M
+from kinescore.model.ik import FitResult, fit_frame
+
+# Ball joints as intrinsic Z-X-Y Euler triples (model.coordinates): (a, b, c) and its twin
+# (a + π, π − b, c + π) put every joint centre at exactly the same place.
+BALL_JOINTS: tuple[tuple[str, str, str], ...] = (
+    ("pelvis_tilt", "pelvis_list", "pelvis_rotation"),
+    ("hip_flexion_r", "hip_adduction_r", "hip_rotation_r"),
+    ("hip_flexion_l", "hip_adduction_l", "hip_rotation_l"),
+    ("arm_flex_r", "arm_add_r", "arm_rot_r"),
+    ("arm_flex_l", "arm_add_l", "arm_rot_l"),
+    ("lumbar_extension", "lumbar_bending", "lumbar_rotation"),
+)
+MIN_CENTRES_TO_INITIALISE = 5  # fewer and the one-frame fit is meaningless (model.ik.fit_frame)
+MIN_EIGENVALUE = 1e-12
+
+
+def nearest_positive_definite(covariance: np.ndarray) -> np.ndarray:
+    """`covariance` itself if its Cholesky factor exists, else its eigenvalues clipped to MIN_EIGENVALUE."""
+    _, info = dpotrf(covariance, lower=1)
+    if info == 0:
+        return covariance
+    values, vectors = eigh(covariance)
+    repaired = (vectors * np.maximum(values, MIN_EIGENVALUE)) @ vectors.T
+    return 0.5 * (repaired + repaired.T)
+
+
+def ball_joint_indices(model: BodyModel, filter_model: BodyModel) -> np.ndarray:
+    """(joints, 3) coordinate indices of the Euler-triple ball joints of `model` that the filter's own
+    model (`filter_model`) carries as Euler angles (not its exponential-coordinate shoulders)."""
+    names = set(model.coordinate_names)
+    euler = [t for t in BALL_JOINTS if not (filter_model.shoulder == "exp" and t[0].startswith("arm_flex"))]
+    return np.array(
+        [[model.index(n) for n in triple] for triple in euler if set(triple) <= names], dtype=np.intp
+    ).reshape(-1, 3)
+
+
+def anatomical_fit(
+    model: BodyModel, centres: np.ndarray, height_m: float | None, lengths: np.ndarray | None
+) -> FitResult:
+    """The one-frame fit, started from the geometric solution and from the neutral pose.
+
+    Joint centres do not pick an Euler branch (a straight arm hanging down fits as (0°, -8°, 0°)
+    and as (185°, -190°, 50°)); the geometric start sometimes lands on the far one and the filter
+    then stays there. The fit from the neutral pose is kept unless it fits clearly worse.
+    """
+    geometric = fit_frame(model, centres, height_m=height_m, lengths=lengths)
+    start = model.neutral(height_m or DEFAULT_HEIGHT_M)
+    if np.isfinite(centres[0]).all():
+        start[:3] = centres[0]  # the SpineBase is the pelvis position
+    neutral = fit_frame(model, centres, height_m=height_m, start=start, lengths=lengths)
+    return neutral if neutral.rms_m <= 1.1 * geometric.rms_m + 0.002 else geometric
+
+
+def prefer_anatomical_branches(
+    x: np.ndarray, p: np.ndarray, ball_joints: np.ndarray, bounds: Bounds, n_coords: int
+) -> bool:
+    """In place: move every ball joint whose Euler twin is nearer to zero (and inside the limits) onto it.
+
+    Joint centres cannot tell the two apart; the twin nearer the neutral pose is the anatomical
+    reading (an arm hanging down is (0, -8°, 0), not (185°, -190°, 50°)). The state `x` and its
+    covariance `p` are transformed exactly: θ_a, θ_c shift by π (mod 2π), θ_b -> π − θ_b, so the
+    velocity and acceleration of θ_b, and the (θ_b, θ̇_b, θ̈_b) rows and columns of P, change
+    sign. Returns whether anything moved.
+    """
+    if not ball_joints.size:
+        return False
+    n = n_coords
+    current = x[ball_joints]  # (joints, 3)
+    # With every angle within ±π/2 the twin (each angle at least π/2 from zero) cannot be nearer.
+    if np.abs(current).max() <= 0.5 * np.pi:
+        return False
+    twin = current + np.array([np.pi, 0.0, np.pi])
+    twin[:, 1] = np.pi - current[:, 1]
+    lo, hi = bounds.lower_full[ball_joints], bounds.upper_full[ball_joints]
+    # For each angle, the 2π shift that lands inside its limits nearest to zero.
+    shifted = twin[None] + 2.0 * np.pi * np.array([-1.0, 0.0, 1.0])[:, None, None]  # (3, joints, 3)
+    inside = (shifted >= lo) & (shifted <= hi)
+    best = np.where(inside, np.abs(shifted), np.inf).argmin(axis=0)[None]
+    twin = np.take_along_axis(shifted, best, axis=0)[0]
+    feasible = np.take_along_axis(inside, best, axis=0)[0].all(axis=1)
+    better = feasible & ((twin**2).sum(axis=1) + 0.25 < (current**2).sum(axis=1))
+    if not better.any():
+        return False
+    joints = ball_joints[better]
+    x[joints] = twin[better]
+    middle = joints[:, 1]
+    x[n + middle] *= -1.0
+    x[2 * n + middle] *= -1.0
+    signs = np.concatenate([middle, n + middle, 2 * n + middle])
+    p[signs, :] *= -1.0
+    p[:, signs] *= -1.0
+    return True
+
+
+@lru_cache(maxsize=256)
+def _nis_threshold(quantile: float, n_measurements: int) -> float:
+    return float(chi2.ppf(quantile, n_measurements) / n_measurements)
+
+
+class Divergence:
+    """The restart rules: a NIS jump (a person swap, a skeleton flip), or for several frames a NIS, one
+    joint's innovation or one joint's offset above its threshold, once the last start is
+    reinit_holdoff_s old (FilterTuning's nis_*, joint_*, divergence_frames, offset_frames)."""
+
+    def __init__(self, tuning: FilterTuning) -> None:
+        self.tuning = tuning
+        self.started_t = -np.inf  # time of the last (re)initialisation
+        self.diverging = 0
+        self.offset_frames = 0
+
+    def started(self, t: float) -> None:
+        """The filter (re)started at `t`: the counts begin again."""
+        self.started_t = t
+        self.diverging = self.offset_frames = 0
+
+    def check(
+        self, t: float, nis: float, n_used: int, worst_joint: float, worst_offset: float
+    ) -> tuple[str, bool] | None:
+        """After an update: None, or why the filter must start again and whether it was a jump (which
+        forgets the held lengths: another person)."""
+        tuning = self.tuning
+        threshold = max(_nis_threshold(tuning.nis_quantile, 3 * n_used), tuning.nis_floor)
+        diverging = nis > threshold or worst_joint > tuning.joint_outlier
+        self.diverging = self.diverging + 1 if diverging else 0
+        self.offset_frames = self.offset_frames + 1 if worst_offset > tuning.joint_offset_m else 0
+        jump = nis > tuning.nis_jump
+        settled = t - self.started_t >= tuning.reinit_holdoff_s
+        stuck = self.offset_frames >= tuning.offset_frames
+        restart = jump or stuck or self.diverging >= tuning.divergence_frames
+        if not (restart and settled and n_used >= MIN_CENTRES_TO_INITIALISE):
+            return None
+        frames = max(self.diverging, self.offset_frames)
+        reason = (
+            f"divergence: NIS {nis:.1f} above {tuning.nis_jump:g} (a jump: person swap or skeleton flip)"
+            if jump
+            else f"divergence for {frames} frames: NIS {nis:.1f} (threshold {threshold:.2f}), worst joint"
+            f" innovation {worst_joint:.1f} (threshold {tuning.joint_outlier:g}),"
+            f" {worst_offset:.2f} m off (threshold {tuning.joint_offset_m:g} m)"
+        )
+        return reason, jump
