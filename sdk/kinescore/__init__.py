@@ -4,22 +4,22 @@ Kinect-class joint centres go in; physically consistent joint angles (a constrai
 Kalman filter on a whole-body Pinocchio model, after Colombel et al., Sensors 2020), repetitions,
 range of motion and scores come out, and are published live over Eclipse Zenoh.
 
-The public API is re-exported here; everything else is an implementation detail. The heavier
-parts (Pinocchio, the filter, the session) are imported on first use, so that `kinescore --help`
-and the readers stay quick to start.
+The public API is re-exported here; everything else is an implementation detail. Each name is
+imported on first use (kinescore._lazy), so that `import kinescore` and `kinescore --help` stay quick
+(docs/architecture.md, "Start-up cost").
 """
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
-from kinescore.sensors import Frame, Recording, RecordingError, TrackingState, read_recording, write_jsonl
+from kinescore._lazy import lazy_exports
 
 if TYPE_CHECKING:  # what _LAZY imports at run time, spelled out for type checkers and IDEs
     from kinescore.exercise import Profile, ProfileError, load_profile
     from kinescore.filter import ConstrainedEKF, FilterTuning
     from kinescore.model import BodyModel
+    from kinescore.sensors import Frame, Recording, RecordingError, TrackingState, read_recording, write_jsonl
     from kinescore.session import FrameResult, Session, SessionStatus, SessionSummary
     from kinescore.synth import synthesize
 
@@ -38,15 +38,14 @@ _LAZY = {
     "ConstrainedEKF": "kinescore.filter",
     "FilterTuning": "kinescore.filter",
     "synthesize": "kinescore.synth",
+    "Frame": "kinescore.sensors",
+    "Recording": "kinescore.sensors",
+    "RecordingError": "kinescore.sensors",
+    "TrackingState": "kinescore.sensors",
+    "read_recording": "kinescore.sensors",
+    "write_jsonl": "kinescore.sensors",
 }
-
-
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'kinescore' has no attribute {name!r}")
+__getattr__ = lazy_exports(__name__, _LAZY)
 
 
 __all__ = [

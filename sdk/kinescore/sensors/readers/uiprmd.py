@@ -19,7 +19,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from kinescore.sensors.frame import Recording, RecordingError
 from kinescore.sensors.kinect import KINECT_INDEX, N_KINECT_JOINTS, TrackingState
@@ -123,6 +122,9 @@ def chain_positions(offsets_cm: np.ndarray, angles_deg: np.ndarray) -> np.ndarra
 
     The full chain: every joint's offset is turned by the accumulated rotation of all its ancestors.
     """
+    # Imported here: scipy.spatial costs 0.2 s, and `import kinescore` reaches this module.
+    from scipy.spatial.transform import Rotation
+
     n = len(offsets_cm)
     # scipy's intrinsic "ZYX" with angles (c3, c2, c1) is Rz(c3) Ry(c2) Rx(c1).
     local = Rotation.from_euler("ZYX", angles_deg[:, :, ::-1].reshape(-1, 3), degrees=True)
