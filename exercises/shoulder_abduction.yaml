@@ -19,9 +19,11 @@ reps: 10
 partial_fraction: 0.6
 repetition:
   signals:
-    # The mean of both arms. The higher arm (combine: max) would see a one-arm raise (UI-PRMD m07) at its
-    # full height, but the max of two noisy arms at rest rises too: 10 s of standing still then counted a
-    # partial raise (tests/test_session_scripted.py, paper noise, seed 7); one-arm raises need sides.
+    # The mean of both arms starts and ends a repetition. The higher arm (combine: max) would see a one-arm
+    # raise (UI-PRMD m07) at its full height, but the max of two noisy arms at rest rises too: 10 s of
+    # standing still then counted a partial raise (tests/test_session_scripted.py, paper noise, seed 7).
+    # Instead each repetition compares the left and right signals below: a raise of one arm alone is
+    # judged on that arm, with a sides_mismatch event (kinescore.exercise.reps).
     both: {coordinates: [shoulder_elevation_r, shoulder_elevation_l], combine: mean}
     left: {coordinates: [shoulder_elevation_l]}
     right: {coordinates: [shoulder_elevation_r]}

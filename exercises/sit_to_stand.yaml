@@ -2,8 +2,8 @@ id: sit_to_stand
 name: Sit to stand
 description: >-
   Sit on a chair facing the camera, feet flat on the floor, arms crossed on the chest. Stand up fully,
-  then sit back down: that is one repetition. Counting starts once the person has sat still for a
-  moment. We watch how fully the knees and hips straighten, whether both legs work alike, whether the
+  then sit back down: that is one repetition (starting standing, sitting down and standing up again is one
+  too). Counting starts once the person has sat or stood still for a moment. We watch how fully the knees and hips straighten, whether both legs work alike, whether the
   knees fall inwards and whether the trunk leans to one side.
 sides: both
 joints_of_interest: [knee_angle_r, knee_angle_l, hip_flexion_r, hip_flexion_l, lumbar_extension]
@@ -25,6 +25,8 @@ repetition:
   refractory: 0.3
   rest_level_deg: -90   # seated: knees bent about 90°
   rest_tolerance_deg: 25
+  # ... or standing (UI-PRMD m05 starts and ends each repetition standing: sit down, stand up).
+  rest_at_either_end: true
 compensations:
   - name: trunk_side_lean
     description: the trunk leans to one side to push up

@@ -22,6 +22,7 @@ from kinescore.exercise import (
     SetCompleted,
     load_profile,
 )
+from kinescore.exercise.events import SidesMismatch
 from kinescore.model import COORDINATE_NAMES
 
 RATE = 30.0
@@ -261,6 +262,77 @@ def test_sit_to_stand_rests_seated():
     seated = {"knee_angle_r": 95, "knee_angle_l": 90, "hip_flexion_r": 90, "hip_flexion_l": 90}
     result = run("sit_to_stand", plan, sit_to_stand_pose, rest=seated, noise=2.0, seed=5)
     check_counts(result, partial_below=0.6 * 80, rom_joint=lambda side: "knee_angle_l", rom_tolerance=5.0)
+
+
+def test_sit_to_stand_from_standing_counts_sit_down_and_stand_up():
+    """UI-PRMD's sit-to-stands start and end standing: the far end of the movement is a rest too."""
+    rng = np.random.default_rng(6)
+    plan = varied_plan(rng, 5, ["both"], (80, 95, 35), (2.0, 4.0), partial_every=4)
+    standing = {"knee_angle_r": 4, "knee_angle_l": 2}
+    result = run("sit_to_stand", plan, squat_pose, rest=standing, noise=2.0, seed=6)
+    check_counts(result, partial_below=0.6 * 80, rom_joint=lambda side: "knee_angle_l", rom_tolerance=5.0)
+
+
+def test_one_arm_in_a_both_arms_exercise_is_counted_and_reported():
+    """shoulder_abduction counts both arms; a person raising the right arm alone does a full raise of that
+    arm, not half of a two-arm one (the mean of both arms), and is told the sides do not match."""
+
+    def right_arm(side, level):
+        return {"arm_add_r": -level}
+
+    # (The mean of both arms starts a repetition: a one-arm raise is seen from 2 x 30 % of the target, about
+    # the partial level, so a one-arm partial raise is not seen at all.)
+    plan = [("rest", 1.5), ("rep", 3.0, "both", 90.0), ("rest", 1.0), ("rep", 3.0, "both", 70.0), ("rest", 1.0)]
+    result = run("shoulder_abduction", plan, right_arm, rest={"arm_add_r": -8, "arm_add_l": -6}, noise=1.0)
+    assert [r.partial for r in result.reps] == [False, False]
+    assert result.reps[0].amplitude == pytest.approx(90.0, abs=3.0)
+    assert result.reps[0].score.rom == pytest.approx(100.0, abs=3.0)  # judged on the arm that moved
+    mismatches = [e for e in result.events if isinstance(e, SidesMismatch)]
+    assert [(e.index, e.expected, e.seen) for e in mismatches] == [(1, "both", "right"), (2, "both", "right")]
+    # Both arms raised: no mismatch.
+    both = run("shoulder_abduction", plan[:3], abduction_pose, noise=1.0)
+    assert [r.partial for r in both.reps] == [False]
+    assert not any(isinstance(e, SidesMismatch) for e in both.events)
+
+
+def test_both_arms_in_an_alternating_exercise_are_reported():
+    plan = [("rest", 1.5), ("rep", 3.0, "right", 90.0), ("rest", 1.0), ("rep", 3.0, "both", 90.0), ("rest", 1.0)]
+
+    def pose(side, level):
+        arms = ("r", "l") if side == "both" else (side[0],)
+        return {f"arm_add_{a}": -level for a in arms}
+
+    t, samples, _ = script(plan, pose, noise=1.0)
+    alternating = load_profile("shoulder_abduction").exercise.model_copy(update={"sides": "alternating"})
+    detector = RepetitionDetector(alternating)
+    events = [e for ti, sample in zip(t, samples, strict=True) for e in detector.update(float(ti), sample)]
+    events += detector.finish(float(t[-1]))
+    reps = [e for e in events if isinstance(e, RepCompleted)]
+    assert [(r.side, r.partial) for r in reps][0] == ("right", False) and not reps[1].partial
+    assert [(e.index, e.seen) for e in events if isinstance(e, SidesMismatch)] == [(reps[1].index, "both")]
+
+
+def test_return_of_one_side_is_not_a_start_of_the_other():
+    """A side lunge pushes back with the other knee still bent: the knee difference swings past rest to the
+    other side's direction. That swing is the return of this repetition, not a repetition of the other side."""
+
+    def lunge(side, level):
+        # The right knee bends 100°, the left 40°; on the way back the right straightens first.
+        return {"knee_angle_r": level, "knee_angle_l": 0.4 * level}
+
+    rng = np.random.default_rng(2)
+    plan: list = [("rest", 1.5)]
+    for _ in range(4):
+        plan += [("rep", float(rng.uniform(2.0, 3.0)), "right", 100.0), ("rest", 0.5)]
+    t, samples, truth = script(plan, lunge, noise=1.0, seed=2)
+    for i, ti in enumerate(t):  # the return: 0.6 s after each repetition's end the left knee is still bent
+        for rep in truth:
+            if rep.t_end - 0.3 <= ti < rep.t_end + 0.3:
+                samples[i]["knee_angle_l"] += math.radians(35.0 * math.cos(math.pi * (ti - rep.t_end) / 0.6))
+    detector = RepetitionDetector(load_profile("side_lunge"))
+    events = [e for ti, sample in zip(t, samples, strict=True) for e in detector.update(float(ti), sample)]
+    events += detector.finish(float(t[-1]))
+    assert [(r.side, r.partial) for r in events if isinstance(r, RepCompleted)] == [("right", False)] * 4
 
 
 def test_arm_raise_front_or_side_with_hold():

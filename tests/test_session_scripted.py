@@ -31,12 +31,9 @@ EXERCISES = {
 # Measured with the CEKF and tuning_profiles/*.json of 2026-12-13 (axial-rotation σ² of deep_squat,
 # sit_to_stand and shoulder_abduction by eq. 7; see docs/accuracy.md). What fails here fails on the angles
 # that the Kinect-like joint centres allow: with noise="none" the same sessions count exactly.
-FILTER_LIMITED = {
-    "trunk_tilt_frontal": "the partial side bend (true trunk inclination 9.6°) is read 18.1° above rest against the "
-    "partial level 18°, so it counts as full; the raw Kinect SpineBase→SpineShoulder inclination itself reads "
-    "13–21° over that bend (measurement-limited at this seed); on other seeds the bends' returns are late "
-    "(0.57–0.73 s) or a spike makes an extra repetition, and no global Q scale (0.003–1×) passes more than 2 of 6 seeds",
-}
+# Empty: trunk_tilt_frontal's partial side bend (read 18.1° above rest against the partial level 18° with the
+# mean-smoothed signal) is partial with the detector's median smoothing (issue 12).
+FILTER_LIMITED: dict[str, str] = {}
 ROM_ERROR = {
     "deep_squat": "CEKF knee_angle_r ROM −18/+2/−4° off the truth (rep 0 reads ~15° low over the whole 1 s at the "
     "bottom); the raw Kinect hip-knee-ankle angle over that repetition is itself −8° off (ROM 108.6° vs 117°): "

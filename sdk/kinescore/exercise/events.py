@@ -12,6 +12,7 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter
 
 Side = Literal["left", "right", "both"]
+SidesMode = Literal["both", "alternating", "left", "right"]
 
 
 class _Event(BaseModel):
@@ -75,5 +76,16 @@ class HoldAchieved(_Event):
     hold_time: float = Field(description="s held")
 
 
-Event = Annotated[RepStarted | RepCompleted | SetCompleted | HoldAchieved, Field(discriminator="type")]
+class SidesMismatch(_Event):
+    """The person's limbs did not do what the profile's `sides` says: one limb moved in an exercise for both
+    (the repetition is judged on that limb), or both alike in one for each side in turn."""
+
+    type: Literal["sides_mismatch"] = "sides_mismatch"
+    index: int = Field(description="the repetition concerned (its rep_completed came just before)")
+    side: Side = Field(description="the side the repetition was counted on")
+    expected: SidesMode = Field(description="the profile's sides")
+    seen: Side = Field(description="what moved: 'left' or 'right' alone, or 'both'")
+
+
+Event = Annotated[RepStarted | RepCompleted | SetCompleted | HoldAchieved | SidesMismatch, Field(discriminator="type")]
 EVENT_ADAPTER: TypeAdapter[Event] = TypeAdapter(Event)

@@ -11,7 +11,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter
 
-from kinescore.exercise.events import HoldAchieved, RepCompleted, RepStarted, Score, SetCompleted, Side
+from kinescore.exercise.events import HoldAchieved, RepCompleted, RepStarted, Score, SetCompleted, Side, SidesMismatch
 
 SUMMARY_SCHEMA = 1
 
@@ -51,6 +51,7 @@ SessionEvent = Annotated[
     | RepCompleted
     | SetCompleted
     | HoldAchieved
+    | SidesMismatch
     | FilterReinitialised
     | TrackingLost
     | TrackingRegained
