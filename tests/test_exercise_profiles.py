@@ -7,9 +7,10 @@ import json
 import pytest
 
 from kinescore.cli import main
-from kinescore.exercise import ProfileError, builtin_ids, load_profile
+from kinescore.exercise import ProfileError, builtin_ids, load_profile, parse_assignments
 from kinescore.exercise.derived import ALL_DERIVED
-from kinescore.exercise.profile import PENDING_TUNING, Q_GROUPS, SIDES_OF_MODE
+from kinescore.exercise.schema import PENDING_TUNING, SIDES_OF_MODE
+from kinescore.filter import SIGMA2_GROUPS
 from kinescore.model import COORDINATE_NAMES
 from kinescore.resources import exercises_dir, tuning_profiles_dir
 
@@ -59,13 +60,13 @@ def test_built_in_profile_loads_and_is_consistent(profile_id):
     if tuned_on_uiprmd:  # R from the Kinect - Vicon pairs
         assert min(tuning.r.variance.model_dump().values()) > 0
     else:
-        assert tuning.r.variance.model_dump() == {"x": 0.0019, "y": 0.0050, "z": 0.0009}
-    assert set(tuning.q_sigma2.by_coordinate()) <= set(COORDINATE_NAMES)
+        assert tuning.r.variance.model_dump() == {"x": 0.0009, "y": 0.0050, "z": 0.0019}  # the paper's, model axes
+    assert set(tuning.sigma2) == set(SIGMA2_GROUPS)
 
 
 def test_q_groups_cover_every_coordinate_once():
-    covered = [c for names in Q_GROUPS.values() for c in names]
-    assert len(Q_GROUPS) == 11
+    covered = [c for names in SIGMA2_GROUPS.values() for c in names]
+    assert len(SIGMA2_GROUPS) == 11
     assert sorted(covered) == sorted(COORDINATE_NAMES)
 
 
@@ -73,13 +74,13 @@ def test_set_overrides_yield_a_new_validated_profile():
     base = load_profile("deep_squat")
     custom = load_profile(
         "deep_squat",
-        ["target_rom.knee_angle_r=90", "reps=12", "compensations.side_shift.penalty=7", "tuning.q_sigma2.knee=3"],
+        {"target_rom.knee_angle_r": 90, "reps": 12, "compensations.side_shift.penalty": 7, "tuning.sigma2.knee": 3},
     )
     assert custom.exercise.target_rom["knee_angle_r"] == 90.0
     assert custom.exercise.target_rom["knee_angle_l"] == base.exercise.target_rom["knee_angle_l"]
     assert custom.exercise.reps == 12 and base.exercise.reps == 10
     assert custom.exercise.compensations[-1].penalty == 7.0
-    assert custom.tuning.q_sigma2.knee == 3.0
+    assert custom.tuning.sigma2["knee"] == 3.0
     # The signal's target follows the joints' targets, and so do the thresholds built on it.
     assert custom.exercise.signal_target_deg("both") == pytest.approx(100.0)
 
@@ -96,7 +97,7 @@ def test_override_file_with_set_or_nested_fields(tmp_path):
         assert profile.exercise.target_rom["hip_flexion_r"] == 100.0  # untouched fields stay
     assert load_profile(nested).id == "gentle_squat"
     # An override file applied to an id, then --set on top.
-    profile = load_profile("deep_squat", ["reps=8"], override_file=flat)
+    profile = load_profile("deep_squat", {"reps": 8}, override_file=flat)
     assert profile.exercise.reps == 8 and profile.exercise.tempo == 5.0
 
 
@@ -111,7 +112,7 @@ def test_override_file_can_chain_on_another(tmp_path):
 def test_a_file_edited_between_loads_is_read_again_and_loads_do_not_share_data(tmp_path):
     path = tmp_path / "mine.yaml"
     path.write_text("base: deep_squat\nreps: 6\n")
-    first = load_profile(path, ["reps=9"])
+    first = load_profile(path, {"reps": 9})
     assert (first.exercise.reps, load_profile(path).exercise.reps) == (9, 6)  # an override changes one load only
     path.write_text("base: deep_squat\nreps: 12\n")
     assert load_profile(path).exercise.reps == 12
@@ -124,7 +125,7 @@ def test_a_file_edited_between_loads_is_read_again_and_loads_do_not_share_data(t
         (["reps=-1"], "--set", "reps", "greater than 0"),
         (["reps=many"], "--set", "reps", "valid integer"),
         (["repss=3"], "--set", "repss", "unknown field (did you mean 'reps'?)"),
-        (["tuning.q_sigma2.knees=1"], "--set", "tuning.q_sigma2.knees", "did you mean 'knee'"),
+        (["tuning.sigma2.knees=1"], "--set", "tuning.sigma2.knees", "did you mean 'knee'"),
         (["repetition.signals.both.coordinates=[knee_angle_r, kne_angle_l]"], "--set", "", "kne_angle_l"),
         (["tuning.model_variant=paper22"], "--set", "tuning.model_variant", "lumbar_bending"),
         (["compensations.side_shfit.penalty=3"], "--set", "compensations.side_shfit", "did you mean 'side_shift'"),
@@ -133,7 +134,7 @@ def test_a_file_edited_between_loads_is_read_again_and_loads_do_not_share_data(t
 )
 def test_bad_overrides_give_one_named_error(overrides, source, field, reason):
     with pytest.raises(ProfileError) as caught:
-        load_profile("deep_squat", overrides)
+        load_profile("deep_squat", parse_assignments(overrides))
     error = caught.value
     assert source in error.file
     assert error.field.startswith(field)
@@ -166,14 +167,14 @@ def test_bad_file_names_file_line_and_field(tmp_path):
 
 def test_bad_tuning_value_names_the_tuning_file(tmp_path):
     data = json.loads((tuning_profiles_dir() / "stepping.json").read_text())
-    data["length_bounds_fraction"] = 2
+    data["length_bound_fraction"] = 2
     (tmp_path / "stepping.json").write_text(json.dumps(data, indent=2))
     exercise = (exercises_dir() / "stepping.yaml").read_text() + "tuning_profile: stepping.json\n"
     (tmp_path / "stepping.yaml").write_text(exercise)
     with pytest.raises(ProfileError) as caught:
         load_profile(tmp_path / "stepping.yaml")
     assert caught.value.file.endswith("stepping.json")
-    assert caught.value.field == "tuning.length_bounds_fraction"
+    assert caught.value.field == "tuning.length_bound_fraction"
 
 
 def test_cli_list_show_validate(tmp_path, capsys):

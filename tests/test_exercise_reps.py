@@ -85,7 +85,7 @@ def script(plan, pose: Pose, rest: dict[str, float] | None = None, noise: float 
 
 def run(profile_id: str, plan, pose: Pose, overrides=(), **kwargs) -> Run:
     t, samples, truth = script(plan, pose, **kwargs)
-    detector = RepetitionDetector(load_profile(profile_id, list(overrides)))
+    detector = RepetitionDetector(load_profile(profile_id, dict(overrides)))
     events = []
     for ti, sample in zip(t, samples, strict=True):
         for event in detector.update(float(ti), sample):
@@ -361,7 +361,7 @@ def test_arm_raise_front_or_side_with_hold():
 
 def test_events_started_completed_and_set():
     plan = [("rest", 1.5)] + [("rep", 2.5, "both", 100.0), ("rest", 0.5)] * 4
-    result = run("deep_squat", plan, squat_pose, overrides=["reps=3"])
+    result = run("deep_squat", plan, squat_pose, overrides={"reps": 3})
     kinds = [e.type for e in result.events]
     assert kinds.count("rep_started") == 4 and kinds.count("rep_completed") == 4
     started = [e for e in result.events if isinstance(e, RepStarted)]

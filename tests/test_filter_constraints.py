@@ -96,7 +96,7 @@ def test_active_constraints_sit_exactly_on_their_bound(model: BodyModel) -> None
 
 def test_joint_limit_overrides_apply(model: BodyModel) -> None:
     limit = (np.deg2rad(-5.0), np.deg2rad(20.0))
-    cekf = ConstrainedEKF(model, FilterTuning(joint_limits={"elbow_flex_r": limit}))
+    cekf = ConstrainedEKF(model, FilterTuning(joint_limits_deg={"elbow_flex_r": (-5.0, 20.0)}))
     pose = model.neutral()
     pose[model.index("elbow_flex_r")] = np.deg2rad(90.0)
     for k in range(10):

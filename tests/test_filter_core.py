@@ -27,7 +27,11 @@ def single_threaded_blas():
 def wide_tuning(model: BodyModel) -> FilterTuning:
     """Bounds so wide that no constraint is ever active: the CEKF is then a plain EKF."""
     return FilterTuning(
-        joint_limits={name: (-WIDE, WIDE) for name in model.coordinate_names},
+        joint_limits_deg={  # the joint angles' (the pelvis position keeps its ±10 m, never reached)
+            name: (-np.degrees(WIDE), np.degrees(WIDE))
+            for name, rotation in zip(model.coordinate_names, model.rotation_mask, strict=True)
+            if rotation
+        },
         length_bound_fraction=0.99,
         divergence_frames=10**6,
     )

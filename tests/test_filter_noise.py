@@ -10,11 +10,13 @@ from threadpoolctl import threadpool_limits
 from kinescore.filter import SIGMA2_GROUPS, ConstrainedEKF, FilterTuning, sigma2_from_frequency
 from kinescore.filter.noise import (
     frequency_content,
+    measurement_bias,
     measurement_variances,
     process_noise_blocks,
     sigma2_from_trajectory,
 )
 from kinescore.model import BodyModel
+from kinescore.sensors.mapping import MODEL_JOINT_CENTRES
 
 
 @pytest.fixture(autouse=True, scope="module")
@@ -78,11 +80,14 @@ def test_frequency_rule_of_eq7(model: BodyModel) -> None:
         frequency_content(np.array([1.0, np.nan] * 10), dt)
 
 
-def test_paper_r_maps_from_kinect_axes_to_model_axes() -> None:
+def test_default_r_is_the_papers_along_the_model_axes() -> None:
     # Paper §3.4, Kinect axes: x 0.0019, y 0.0050, z 0.0009. Model X = -z_cam, Y = y_cam, Z = x_cam.
     variances = measurement_variances(FilterTuning())
-    np.testing.assert_allclose(variances[0], [0.0009, 0.0050, 0.0019])
-    assert variances.shape == (15, 3)
+    np.testing.assert_allclose(variances, [[0.0009, 0.0050, 0.0019]] * 15)
+    per_joint = {name: (0.001 * (i + 1), 0.002, 0.003) for i, name in enumerate(MODEL_JOINT_CENTRES)}
+    tuning = FilterTuning.model_validate({"r": {"per_joint": per_joint, "bias": {"x": 0.01, "y": -0.02, "z": 0.0}}})
+    np.testing.assert_array_equal(measurement_variances(tuning), [per_joint[name] for name in MODEL_JOINT_CENTRES])
+    np.testing.assert_array_equal(measurement_bias(tuning), [0.01, -0.02, 0.0])  # model axes, as given
 
 
 def test_tuning_rejects_typos_and_bad_values() -> None:
@@ -90,13 +95,13 @@ def test_tuning_rejects_typos_and_bad_values() -> None:
         FilterTuning(sigma2={"kneee": 1.0})
     with pytest.raises(ValidationError, match="Extra inputs"):
         FilterTuning(inferred_factr=2.0)
-    with pytest.raises(ValidationError, match="> 0"):
-        FilterTuning(r_camera_xyz=(0.0, 0.1, 0.1))
+    with pytest.raises(ValidationError, match="greater than 0"):
+        FilterTuning.model_validate({"r": {"variance": {"x": 0.0, "y": 0.1, "z": 0.1}}})
     with pytest.raises(ValidationError, match="lower"):
-        FilterTuning(joint_limits={"knee_angle_r": (1.0, 0.5)})
-    with pytest.raises(ValidationError, match="15 rows"):
-        FilterTuning(r_per_joint_camera_xyz=[(0.1, 0.1, 0.1)])
-    with pytest.raises(ValueError, match=r"joint_limits\['knee_angel_r'\]: unknown coordinate"):
-        ConstrainedEKF(BodyModel(), FilterTuning(joint_limits={"knee_angel_r": (0.0, 1.0)}))
+        FilterTuning(joint_limits_deg={"knee_angle_r": (60.0, 30.0)})
+    with pytest.raises(ValidationError, match="needs all 15 joint centres"):
+        FilterTuning.model_validate({"r": {"per_joint": {"SpineBase": (0.1, 0.1, 0.1)}}})
+    with pytest.raises(ValidationError, match="did you mean 'knee_angle_r'"):
+        FilterTuning(joint_limits_deg={"knee_angel_r": (0.0, 1.0)})
     tuning = FilterTuning.model_validate({"sigma2": {"knee": 2.0}, "inferred_factor": 9, "max_dropout_s": 0.5})
     assert tuning.sigma2["knee"] == 2.0 and tuning.sigma2["elbow"] > 0 and tuning.inferred_factor == 9.0

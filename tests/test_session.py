@@ -8,9 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kinescore.exercise import load_profile
 from kinescore.sensors import Frame, TrackingState, read_recording
-from kinescore.session import Session, SessionSummary, filter_tuning
+from kinescore.session import Session, SessionSummary
 
 DATA = Path(__file__).parent / "data"
 KERAAL = DATA / "sensors" / "G3-Kinect-ELK-P1T1-Unknown-C-0.txt"
@@ -31,9 +30,11 @@ def test_push_returns_angles_lengths_and_quality(keraal) -> None:
     for frame in keraal.frames[:30]:
         result = session.push(frame)
     assert result is not None and not result.skipped
-    assert set(session.model.coordinate_names) | {"shoulder_elevation_r", "shoulder_elevation_l"} == set(
-        result.angles_deg
-    )
+    rotations = {n for n, r in zip(session.model.coordinate_names, session.model.rotation_mask, strict=True) if r}
+    assert rotations | {"shoulder_elevation_r", "shoulder_elevation_l"} == set(result.angles_deg)
+    # A degrees field holds degrees: the pelvis position is metres, in its own field.
+    assert set(result.pelvis_position_m) == {"pelvis_tx", "pelvis_ty", "pelvis_tz"}
+    assert 1.0 < -result.pelvis_position_m["pelvis_tx"] < 5.0  # the subject stands 1-5 m in front of the camera
     assert all(np.isfinite(v) for v in result.angles_deg.values())
     assert 0.3 < result.lengths_m["trunk"] < 0.7
     assert result.quality.tracked + result.quality.inferred + result.quality.missing == 15
@@ -129,25 +130,9 @@ def test_finish_and_summary_serialise(keraal, tmp_path) -> None:
 
 def test_bad_profile_and_override_errors_name_the_field() -> None:
     with pytest.raises(ValueError, match="target_rom"):
-        Session("deep_squat", overrides=["target_rom.knee_angel_r=90"])
+        Session("deep_squat", overrides={"target_rom.knee_angel_r": 90})
     with pytest.raises(ValueError):
         Session("deep_sqaut")
-
-
-def test_tuning_profile_maps_onto_the_filter() -> None:
-    profile = load_profile("deep_squat")
-    tuning = filter_tuning(profile.tuning)
-    assert tuning.r_camera_xyz == pytest.approx(
-        (profile.tuning.r.variance.x, profile.tuning.r.variance.y, profile.tuning.r.variance.z)
-    )
-    assert tuning.sigma2["lumbar"] == profile.tuning.q_sigma2.trunk
-    assert tuning.inferred_factor == profile.tuning.inferred_joint_factor
-    model_frame = profile.tuning.model_copy(update={"r": profile.tuning.r.model_copy(update={"frame": "model"})})
-    # Model X is camera -z, model Z is camera x: variances swap between x and z.
-    mapped = filter_tuning(model_frame).r_camera_xyz
-    assert mapped == pytest.approx(
-        (profile.tuning.r.variance.z, profile.tuning.r.variance.y, profile.tuning.r.variance.x)
-    )
 
 
 def test_sessions_share_the_model_and_not_its_workspace(keraal) -> None:

@@ -21,7 +21,7 @@ PROTOCOL = Path(__file__).resolve().parent.parent / "docs" / "protocol.md"
 
 @pytest.fixture(scope="module")
 def session_run() -> tuple[Session, list]:
-    session = Session("deep_squat", session_id="abc123", overrides=["reps=2"])
+    session = Session("deep_squat", session_id="abc123", overrides={"reps": 2})
     results = [session.push(frame) for frame in scripted_frames("deep_squat", reps=2, seed=2)]
     return session, results
 
@@ -53,7 +53,10 @@ def test_sensor_frame_is_a_jsonl_line_and_bad_ones_say_why() -> None:
 def test_session_results_wrap_into_messages(session_run) -> None:
     session, results = session_run
     frame_messages = [json.loads(msg.encode(msg.wrap(msg.FrameMessage, r))) for r in results]
-    assert all(m["schema"] == 1 and m["session_id"] == "abc123" for m in frame_messages)
+    assert all(m["schema"] == 2 and m["session_id"] == "abc123" for m in frame_messages)  # frame layout 2
+    assert all(
+        "pelvis_tx" not in m["angles_deg"] and "pelvis_ty" in m["pelvis_position_m"] for m in frame_messages[-5:]
+    )
     assert msg.FrameMessage.model_validate(frame_messages[-1]).angles_deg == results[-1].angles_deg
     # The service's fast encoder writes the same JSON, events and all.
     assert [json.loads(msg.encode_frame(r)) for r in results] == frame_messages
@@ -72,8 +75,28 @@ def test_session_results_wrap_into_messages(session_run) -> None:
 
 def test_start_request_overrides_and_errors() -> None:
     request = msg.StartRequest(sensor_id="k", exercise="deep_squat", set={"reps": 12, "target_rom.knee_angle_r": 90.5})
-    assert request.overrides() == ["reps=12", "target_rom.knee_angle_r=90.5"]
-    assert msg.StartRequest(sensor_id="k", exercise="arm_raise", set={"style": "side"}).overrides() == ["style=side"]
+    assert request.overrides == {"reps": 12, "target_rom.knee_angle_r": 90.5}
+    assert json.loads(msg.encode(request))["set"] == request.overrides  # `set` on the wire
+    # A client of the first protocol sent "FIELD=VALUE" texts: read as the command line reads --set.
+    legacy = b'{"sensor_id": "k", "exercise": "deep_squat", "set": ["reps=12", "repetition.signals.both.sign=-1"]}'
+    assert msg.parse_request(msg.StartRequest, legacy, "start").overrides == {
+        "reps": 12,
+        "repetition.signals.both.sign": -1,
+    }
+    assert msg.StartRequest(sensor_id="k", exercise="deep_squat", set=None).overrides == {}
+    # Keys are read once, as the profile reads them: a padded key is the field it names, and is checked as such.
+    assert msg.StartRequest(sensor_id="k", exercise="deep_squat", set={" reps ": 3}).overrides == {"reps": 3}
+    for key in ("id ", " tuning_profile", "id.x", "tuning_profile "):
+        with pytest.raises(msg.ControlError, match="cannot be set by a client"):
+            msg.parse_request(
+                msg.StartRequest, json.dumps({"sensor_id": "k", "exercise": "deep_squat", "set": {key: "x"}}), "start"
+            )
+    with pytest.raises(msg.ControlError, match="cannot be set by a client"):
+        msg.parse_request(msg.StartRequest, b'{"sensor_id": "k", "exercise": "deep_squat", "set": ["id =x"]}', "start")
+    with pytest.raises(msg.ControlError, match="dotted field path"):
+        msg.parse_request(
+            msg.StartRequest, b'{"sensor_id": "k", "exercise": "deep_squat", "set": {"reps.": 3}}', "start"
+        )
     with pytest.raises(msg.ControlError, match=r"set.reps.*fields: sensor_id, exercise, set, session_id, height_m"):
         msg.parse_request(msg.StartRequest, b'{"sensor_id": "k", "exercise": "x", "set": {"reps": null}}', "start")
     with pytest.raises(msg.ControlError, match="needs a JSON payload"):
@@ -108,7 +131,8 @@ def test_protocol_doc_shows_every_message_and_its_examples_are_valid() -> None:
         obj = json.loads(body)
         msg.MESSAGES[name].model_validate(obj)
         if name not in {"start_request", "stop_request", "sensor_frame"}:
-            assert obj["schema"] == msg.SCHEMA_VERSION, name
+            expected = msg.FRAME_SCHEMA_VERSION if name == "frame" else msg.SCHEMA_VERSION
+            assert obj["schema"] == expected, name
     text = PROTOCOL.read_text(encoding="utf-8")
     from kinescore.transport import keys
 

@@ -195,7 +195,7 @@ def test_replay_feeds_serve_and_the_game_client_prints_every_repetition(serve: S
     assert f"sent {len(frames)} frames" in replay.stderr
     with open_session(zenoh_config("peer", connect=[serve.endpoint])) as game:
         # The service finishes a session when its set is done (2 repetitions here), as the offline one says.
-        offline = Session("deep_squat", overrides=["reps=2"])
+        offline = Session("deep_squat", overrides={"reps": 2})
         for frame in frames:
             if offline.done:
                 break

@@ -75,7 +75,7 @@ def test_tune_command_writes_a_valid_tuning_profile(tmp_path, capsys) -> None:
     tuning = load_tuning_file(out)
     assert tuning.id == "deep_squat" and "optimal" in tuning.provenance.method
     assert "seeds [7]" in tuning.provenance.data
-    assert tuning.q_sigma2.hip_rotation == 1e-3 and "held fixed: hip_rotation=1e-3" in tuning.provenance.method
+    assert tuning.sigma2["hip_rotation"] == 1e-3 and "held fixed: hip_rotation=1e-3" in tuning.provenance.method
     printed = json.loads(capsys.readouterr().out)
     assert printed["rmsd_after_deg"] <= printed["rmsd_before_deg"]
 
@@ -110,7 +110,7 @@ def test_uiprmd_tune_writes_r_from_data_and_provenance(tmp_path, capsys) -> None
     tuning = load_tuning_file(out)
     assert "subject 1" in tuning.provenance.data and "m01_s01_e02" in tuning.provenance.data
     assert "m01_s02" not in tuning.provenance.data  # tuned on one subject only
-    assert tuning.r.frame == "model" and tuning.r.per_joint is not None
+    assert tuning.schema_version == 2 and tuning.r.per_joint is not None  # R along the model axes
     # The UI-PRMD Kinect legs disagree with Vicon far more than the trunk does (docs/reference.md).
     assert tuning.r.per_joint["KneeRight"][1] > 3 * tuning.r.per_joint["SpineShoulder"][1]
     printed = json.loads(capsys.readouterr().out)
@@ -144,15 +144,21 @@ def test_tune_never_writes_a_shipped_profile_without_write_builtin(tmp_path, mon
     from kinescore.cli import main
     from kinescore.resources import tuning_profiles_dir
 
-    shipped = tuning_profiles_dir() / "arm_raise.json"
-    before = shipped.read_bytes()
+    folder = tuning_profiles_dir()
+    shipped = folder / "arm_raise.json"
+
+    def contents() -> dict[str, bytes]:
+        return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+    before = contents()
     monkeypatch.chdir(tmp_path)
     assert main(["tune", "--exercise", "arm_raise", "--seeds", "101", "--max-evaluations", "1"]) == 0
     assert (tmp_path / "arm_raise.tuning.json").is_file()
-    # --out into the shipped folder is refused before any tuning, with the way to do it on purpose.
-    assert main(["tune", "--exercise", "arm_raise", "--out", str(shipped), "--max-evaluations", "1"]) != 0
-    assert "--write-builtin" in capsys.readouterr().err
-    assert shipped.read_bytes() == before
+    # --out anywhere under the shipped folder is refused before any tuning, with the way to do it on purpose.
+    for out in (shipped, folder / "new.json", folder / "sub" / "x.json", folder / ".." / folder.name / "arm_raise.json"):
+        assert main(["tune", "--exercise", "arm_raise", "--out", str(out), "--max-evaluations", "1"]) != 0
+        assert "--write-builtin" in capsys.readouterr().err
+    assert contents() == before  # no file under tuning_profiles/ written, changed or added
 
 
 def test_tune_write_builtin_writes_the_shipped_profile(tmp_path, monkeypatch) -> None:

@@ -10,19 +10,24 @@ converted by kinescore.sensors.readers.jsonl. `MESSAGES` lists every message by 
 from __future__ import annotations
 
 import json
-from typing import Annotated, Any, Literal, Union, get_args
+from typing import Annotated, Any, Literal, TypeVar, Union, get_args
 
 import orjson
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, field_validator
 
 from kinescore.exercise.events import RepCompleted
-from kinescore.exercise.profile import Exercise, builtin_ids, load_profile, suggest
+from kinescore.exercise.loading import builtin_ids, load_profile
+from kinescore.exercise.overrides import override_path, parse_assignments
+from kinescore.exercise.schema import Exercise
+from kinescore.hints import suggest
 from kinescore.sensors.frame import Frame
 from kinescore.sensors.readers.jsonl import FRAME_SCHEMA, frame_from_json, frame_to_json, parse_json
 from kinescore.session import FrameResult, RepSummary, SessionEvent, SessionStatus, SessionSummary
 
 SCHEMA_VERSION = 1
-Schema = Annotated[int, Field(description="version of this message's layout; this SDK writes 1")]
+# The frame message's layout is at 2: the pelvis position left `angles_deg` (degrees) for `pelvis_position_m`.
+FRAME_SCHEMA_VERSION = 2
+Schema = Annotated[int, Field(description="version of this message's layout (docs/protocol.md)")]
 
 
 class _Envelope(BaseModel):
@@ -71,7 +76,10 @@ def decode_sensor_frame(payload: bytes | str, source: str = "<message>") -> Fram
 
 
 class FrameMessage(FrameResult, _Envelope):
-    """`kinescore/session/{session_id}/frame`: one frame's angles (deg), lengths (m) and tracking quality."""
+    """`kinescore/session/{session_id}/frame`: one frame's angles (deg), pelvis position (m), lengths (m) and
+    tracking quality."""
+
+    schema_version: Schema = Field(default=FRAME_SCHEMA_VERSION, alias="schema")
 
 
 class RepMessage(RepSummary, _Envelope):
@@ -99,7 +107,8 @@ class FrameRejected(BaseModel):
 
 # The Session's events (a discriminated union on `type`) and the transport's own.
 _EVENT_TYPES = (*get_args(get_args(SessionEvent)[0]), FrameRejected)
-AnyEvent = Annotated[Union[_EVENT_TYPES], Field(discriminator="type")]  # noqa: UP007 - a union built from a tuple
+# A union built from a tuple (the Session's events change without this module): no static type for mypy.
+AnyEvent = Annotated[Union[_EVENT_TYPES], Field(discriminator="type")]  # type: ignore[valid-type]  # noqa: UP007
 
 
 class EventMessage(_Envelope):
@@ -136,17 +145,18 @@ PROFILE_INFO_FIELDS = (
     "tempo",
     "hold_time",
 )
+_PROFILE_INFO: dict[str, Any] = {name: (Exercise.model_fields[name].annotation, Exercise.model_fields[name]) for name in PROFILE_INFO_FIELDS}  # fmt: skip
 ProfileInfo = create_model(
     "ProfileInfo",
     __doc__="One exercise on offer, with its therapist-facing description and default targets.",
-    **{name: (Exercise.model_fields[name].annotation, Exercise.model_fields[name]) for name in PROFILE_INFO_FIELDS},
+    **_PROFILE_INFO,
 )
 
 
 class ProfilesMessage(_Envelope):
     """Reply of the `kinescore/profiles` queryable: the exercises the service can run."""
 
-    profiles: list[ProfileInfo]  # type: ignore[valid-type]
+    profiles: list[ProfileInfo]
 
 
 def profiles_message() -> ProfilesMessage:
@@ -167,31 +177,42 @@ REMOTE_FORBIDDEN_FIELDS = ("id", "tuning_profile")
 class StartRequest(BaseModel):
     """Payload of a `kinescore/control/start` query."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", populate_by_name=True)
     sensor_id: str = Field(description="whose frames to use: kinescore/sensor/{sensor_id}/skeleton")
     exercise: str = Field(description="a built-in profile id, see kinescore/profiles")
-    set: dict[str, SetValue] | None = Field(
-        default=None, description="profile overrides, as `--set`: {'reps': 12, 'target_rom.knee_angle_r': 90}"
+    overrides: dict[str, SetValue] = Field(
+        default_factory=dict,
+        alias="set",
+        description="profile overrides, field path -> value: {'reps': 12, 'target_rom.knee_angle_r': 90}",
     )
     session_id: str | None = Field(default=None, description="opaque id to use; a fresh one if left out")
     height_m: float | None = Field(default=None, gt=0.5, lt=2.5, description="subject's height (m), if known")
 
-    @field_validator("set")
+    @field_validator("overrides", mode="before")
     @classmethod
-    def _no_file_or_identity_fields(cls, overrides: dict[str, Any] | None) -> dict[str, Any] | None:
-        for key in overrides or {}:
-            if key.split(".")[0] in REMOTE_FORBIDDEN_FIELDS:
+    def _mapping(cls, overrides: Any) -> Any:
+        """None is no override; a list of "FIELD=VALUE" texts (what clients of the first protocol sent) is
+        read as the command line reads --set."""
+        if overrides is None:
+            return {}
+        if isinstance(overrides, list) and all(isinstance(item, str) for item in overrides):
+            return parse_assignments(overrides)
+        return overrides
+
+    @field_validator("overrides")
+    @classmethod
+    def _no_file_or_identity_fields(cls, overrides: dict[str, Any]) -> dict[str, Any]:
+        """Keys as the profile will read them (kinescore.exercise.override_path: 'id ' is 'id'), checked."""
+        normalised: dict[str, Any] = {}
+        for key, value in overrides.items():
+            path = override_path(key)
+            if path[0] in REMOTE_FORBIDDEN_FIELDS:
                 raise ValueError(
                     f"{key!r} cannot be set by a client: it names a file or the profile itself "
                     f"({', '.join(REMOTE_FORBIDDEN_FIELDS)} are the service's to choose)"
                 )
-        return overrides
-
-    def overrides(self) -> list[str]:
-        """`set` as the FIELD=VALUE strings that Session / load_profile take (values as YAML/JSON)."""
-        return [
-            f"{key}={value if isinstance(value, str) else json.dumps(value)}" for key, value in (self.set or {}).items()
-        ]
+            normalised[".".join(path)] = value
+        return normalised
 
 
 class StartReply(_Envelope):
@@ -239,8 +260,12 @@ def parse_request(model: type[BaseModel], payload: bytes | str | None, key: str)
             field = ".".join(str(part) for part in error["loc"]) or "payload"
             problems.append(f"{field}: {error['msg']}")
         raise ControlError(
-            "bad_request", f"{key}: {'; '.join(problems)} (fields: {', '.join(model.model_fields)})"
+            "bad_request", f"{key}: {'; '.join(problems)} (fields: {', '.join(_wire_names(model))})"
         ) from None
+
+
+def _wire_names(model: type[BaseModel]) -> list[str]:
+    return [info.alias or name for name, info in model.model_fields.items()]
 
 
 def check_exercise(exercise: str) -> str:
@@ -264,7 +289,7 @@ def encode(message: BaseModel) -> bytes:
 def encode_frame(result: FrameResult) -> bytes:
     """`encode(wrap(FrameMessage, result))`, serialised by orjson from the result's fields: the same JSON
     (a test holds them equal) at a fifth of the cost, for the message every session sends every frame."""
-    return orjson.dumps({"schema": SCHEMA_VERSION, **result.__dict__}, default=_model_json)
+    return orjson.dumps({"schema": FRAME_SCHEMA_VERSION, **result.__dict__}, default=_model_json)
 
 
 def _model_json(value: Any) -> Any:
@@ -273,7 +298,10 @@ def _model_json(value: Any) -> Any:
     raise TypeError(f"{type(value).__name__} is not JSON serialisable")
 
 
-def wrap(message_type: type[BaseModel], model: BaseModel, **fields: Any) -> BaseModel:
+MessageT = TypeVar("MessageT", bound=BaseModel)
+
+
+def wrap(message_type: type[MessageT], model: BaseModel, **fields: Any) -> MessageT:
     """`model` (a Session result) as `message_type`, its subclass, without validating it again."""
     values = dict(model)
     values.update(fields)

@@ -33,9 +33,8 @@ def run_detector(profile: Profile, model: BodyModel, times: np.ndarray, params: 
 
 def cekf_params(profile: Profile, model: BodyModel, times, centres, states) -> np.ndarray:
     from kinescore.filter.run import filter_measurements
-    from kinescore.session import filter_tuning
 
-    return filter_measurements(model, filter_tuning(profile.tuning), times, centres, states)
+    return filter_measurements(model, profile.tuning, times, centres, states)
 
 
 def _overlap(rep: RepCompleted, truth: Truth) -> float:

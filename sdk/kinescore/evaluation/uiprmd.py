@@ -45,7 +45,6 @@ from kinescore.reference.angles import derived_series
 from kinescore.reference.quality import ReferenceQuality, reference_quality
 from kinescore.reference.vicon_angles import read_vicon_angles
 from kinescore.sensors.readers.uiprmd_layout import parse_repetition, uiprmd_movement
-from kinescore.session import filter_tuning
 from kinescore.tuning.datasets import PairedTrial, classical_tuning, uiprmd_trials
 
 # UI-PRMD Kinect joint index of (the joint, its child) for the angles that map cleanly.
@@ -149,7 +148,7 @@ def evaluate_uiprmd(
     if not trials:
         raise ValueError(f"{profile.id}: the reference of every repetition failed its check: {sorted(checks)}")
     joints = list(profile.exercise.joints_of_interest)
-    optimal = filter_tuning(tuning)
+    optimal = tuning
     classical = classical_tuning(trials, optimal)
     estimates = {"optimal": [run_filter(model, optimal, t) for t in trials]}
     estimates["classical"] = [run_filter(model, classical, t) for t in trials]

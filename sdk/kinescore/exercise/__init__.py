@@ -12,22 +12,19 @@ from kinescore.exercise.events import (
     Score,
     SetCompleted,
 )
-from kinescore.exercise.profile import (
-    Exercise,
-    Profile,
-    ProfileError,
-    TuningProfile,
-    builtin_ids,
-    load_profile,
-)
+from kinescore.exercise.loading import builtin_ids, load_profile
+from kinescore.exercise.overrides import Overrides, parse_assignments
 from kinescore.exercise.reps import RepetitionDetector
+from kinescore.exercise.schema import Exercise, Profile, ProfileError
 from kinescore.exercise.signal import Signal
+from kinescore.filter.tuning import TuningProfile
 
 __all__ = [
     "CompensationPenalty",
     "Event",
     "Exercise",
     "HoldAchieved",
+    "Overrides",
     "Profile",
     "ProfileError",
     "RepCompleted",
@@ -39,4 +36,5 @@ __all__ = [
     "TuningProfile",
     "builtin_ids",
     "load_profile",
+    "parse_assignments",
 ]

@@ -1,4 +1,5 @@
-"""`kinescore profiles`: list the built-in exercise profiles, show one (with --set overrides), validate a file."""
+"""`kinescore profiles`: list the built-in exercise profiles, show one (with --set overrides), validate a file,
+upgrade a tuning file of schema 1 to the current schema."""
 
 from __future__ import annotations
 
@@ -8,11 +9,8 @@ from pathlib import Path
 
 import yaml
 
-from kinescore.exercise.profile import (
-    builtin_ids,
-    load_profile,
-    load_tuning_file,
-)
+from kinescore.exercise.loading import builtin_ids, load_profile, load_tuning_file
+from kinescore.exercise.overrides import parse_assignments
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -40,6 +38,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     validate.add_argument("file", metavar="FILE")
     validate.set_defaults(func=_validate)
 
+    upgrade = commands.add_parser("upgrade", help="rewrite a tuning profile file in the current schema")
+    upgrade.add_argument("file", metavar="FILE", type=Path, help="a tuning profile (.json), e.g. from kinescore tune")
+    upgrade.add_argument("--out", type=Path, help="where to write it (default: FILE itself)")
+    upgrade.set_defaults(func=_upgrade)
+
 
 def _list(args: argparse.Namespace) -> int:
     profiles = [load_profile(profile_id) for profile_id in builtin_ids()]
@@ -64,7 +67,7 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _show(args: argparse.Namespace) -> int:
-    profile = load_profile(args.profile, args.overrides)
+    profile = load_profile(args.profile, parse_assignments(args.overrides))
     data = profile.model_dump(mode="json", exclude_none=True)
     if args.json:
         print(json.dumps(data, indent=2, ensure_ascii=False))
@@ -81,4 +84,16 @@ def _validate(args: argparse.Namespace) -> int:
         return 0
     profile = load_profile(path)
     print(f"{path}: valid profile '{profile.id}' ({profile.exercise.name})")
+    return 0
+
+
+def _upgrade(args: argparse.Namespace) -> int:
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)  # upgrading is what the warning asks for
+        tuning = load_tuning_file(args.file)
+    out = args.out or args.file
+    out.write_text(json.dumps(tuning.to_json(), indent=2) + "\n", encoding="utf-8")
+    print(f"{out}: tuning profile '{tuning.id}' in schema {tuning.schema_version}")
     return 0

@@ -2,7 +2,8 @@
 
 Q is block-diagonal: for each coordinate j a 3×3 block σ_j² GᵀG over (θ_j, θ̇_j, θ̈_j) with
 G = [Δt³/6, Δt²/2, Δt] (eq. 6), and zero for the segment lengths so that they converge to constants.
-R is diagonal: one variance per joint centre and model axis.
+R is diagonal: one variance per joint centre and model axis, as the tuning gives them (model axes, the
+frame the joint centres arrive in).
 """
 
 from __future__ import annotations
@@ -12,11 +13,7 @@ from math import exp, pi
 import numpy as np
 
 from kinescore.filter.tuning import GROUP_OF_COORDINATE, FilterTuning
-from kinescore.sensors.mapping import CAMERA_TO_MODEL, N_JOINT_CENTRES
-
-# Model axis k is camera axis CAMERA_AXIS_OF_MODEL[k] (X = -z_cam, Y = y_cam, Z = x_cam): variances
-# only permute, signs drop out.
-CAMERA_AXIS_OF_MODEL: np.ndarray = np.abs(CAMERA_TO_MODEL).argmax(axis=1)
+from kinescore.sensors.mapping import MODEL_JOINT_CENTRES, N_JOINT_CENTRES
 
 
 def sigma2_per_coordinate(coordinate_names: tuple[str, ...], tuning: FilterTuning) -> np.ndarray:
@@ -103,11 +100,12 @@ def sigma2_from_trajectory(trajectory: np.ndarray, dt: float, power_fraction: fl
 
 
 def measurement_variances(tuning: FilterTuning) -> np.ndarray:
-    """(15, 3) joint-centre error variances along the model axes."""
-    camera = np.asarray(tuning.r_per_joint_camera_xyz or [tuning.r_camera_xyz] * N_JOINT_CENTRES, dtype=float)
-    return camera[:, CAMERA_AXIS_OF_MODEL]
+    """(15, 3) joint-centre error variances along the model axes, in the model's joint-centre order."""
+    r = tuning.r
+    rows = [r.per_joint[name] for name in MODEL_JOINT_CENTRES] if r.per_joint else [r.variance.as_tuple()]
+    return np.broadcast_to(np.asarray(rows, dtype=float), (N_JOINT_CENTRES, 3)).copy()
 
 
 def measurement_bias(tuning: FilterTuning) -> np.ndarray:
     """(3,) the systematic joint-centre error in model axes (subtracted from every centre)."""
-    return CAMERA_TO_MODEL @ np.asarray(tuning.bias_camera_xyz, dtype=float)
+    return np.asarray(tuning.r.bias.as_tuple() if tuning.r.bias else (0.0, 0.0, 0.0), dtype=float)

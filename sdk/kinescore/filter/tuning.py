@@ -1,18 +1,34 @@
-"""The filter's tuning: process noise by joint group, measurement noise, constraints, monitoring.
+"""The filter's tuning, and the tuning profile file that holds it (tuning_profiles/<id>.json).
 
-`FilterTuning` is built from plain values (numbers, lists, dicts of names) so that a tuning profile
-(tuning_profiles/<id>.json, read by a later step) maps onto it field by field; pydantic checks every
-value and names the field that is wrong. Units are SI: σ² in (unit/s³)² (rad or m), variances in m²,
-angles in rad, times in s.
+One schema, owned by the filter: `FilterTuning` is everything the constrained EKF needs besides the model,
+under the names the files use; `TuningProfile` is a file of it (schema version, id, model variant,
+provenance). `kinescore tune` writes it, the session hands it to the filter as it is. Units are SI but
+where people read the values: σ² in (unit/s³)² (rad or m), variances in m² and biases in m along the
+model axes (X forward, Y up, Z right: the frame the joint centres arrive in), times in s, joint
+limits in degrees in the file (`joint_limits_deg`) and in radians inside (`joint_limits`).
+Files of schema 1 (before these names) are read by kinescore.filter.tuning_upgrade.
 """
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+import datetime as _dt
+import math
+from typing import Annotated, Literal
+
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from kinescore.hints import suggest
+from kinescore.model import COORDINATE_NAMES, DEFAULT_VARIANT, DERIVED_NAMES, MODEL_VARIANTS
+from kinescore.model.coordinates import PELVIS_POSITION
+from kinescore.sensors.mapping import CAMERA_TO_MODEL, MODEL_JOINT_CENTRES
+
+# The layout of a tuning profile file this SDK writes; files without `schema_version` are schema 1.
+TUNING_SCHEMA: Literal[2] = 2
 
 # The paper's 11 process-noise groups (§3.4.2: legs 4, arms 4, base 2, trunk 1; left and right
 # shared). The clavicle elevation (θ13, θ18) is not named in the paper; it joins shoulder flexion
-# because both raise the arm in the sagittal/scapular plane at the same pace.
+# because both raise the arm in the sagittal/scapular plane at the same pace. The paper's trunk group
+# is named after the coordinates it covers, as the others are.
 SIGMA2_GROUPS: dict[str, tuple[str, ...]] = {
     "hip_flexion": ("hip_flexion_r", "hip_flexion_l"),
     "hip_adduction": ("hip_adduction_r", "hip_adduction_l"),
@@ -34,31 +50,110 @@ GROUP_OF_COORDINATE: dict[str, str] = {c: g for g, coords in SIGMA2_GROUPS.items
 # (m/s³)², rotations in (rad/s³)². Tuning profiles set them per task (eq. 8, kinescore.tuning).
 DEFAULT_SIGMA2: dict[str, float] = {group: 100.0 for group in SIGMA2_GROUPS}
 
-# Paper §3.4: variance of the Kinect joint-centre error along the Kinect camera x, y, z axes (m²).
+# Paper §3.4: variance of the Kinect joint-centre error along the Kinect camera x, y, z axes (m²), as
+# published; the filter's default is the same along the model axes (X = -z_cam, Y = y_cam, Z = x_cam).
 PAPER_R_CAMERA_XYZ: tuple[float, float, float] = (0.0019, 0.0050, 0.0009)
+# Model axis k is camera axis CAMERA_AXIS_OF_MODEL[k]: variances only permute, signs drop out.
+_X, _Y, _Z = (int(k) for k in abs(CAMERA_TO_MODEL).argmax(axis=1))
+CAMERA_AXIS_OF_MODEL: tuple[int, int, int] = (_X, _Y, _Z)
+PAPER_R_MODEL_XYZ: tuple[float, float, float] = (PAPER_R_CAMERA_XYZ[_X], PAPER_R_CAMERA_XYZ[_Y], PAPER_R_CAMERA_XYZ[_Z])
+
+TRANSLATIONS: tuple[str, ...] = tuple(c.name for c in PELVIS_POSITION)
+ROTATIONS: tuple[str, ...] = tuple(c for c in COORDINATE_NAMES if c not in TRANSLATIONS)
 
 
-class FilterTuning(BaseModel):
-    """Everything the constrained EKF needs besides the model. All fields have the paper's defaults."""
+def _sigma2_group(name: str) -> str:
+    if name not in SIGMA2_GROUPS:
+        raise ValueError(
+            f"unknown σ² group '{name}'{suggest(name, SIGMA2_GROUPS)}; the groups: {', '.join(SIGMA2_GROUPS)}"
+        )
+    return name
 
+
+def _rotation(name: str) -> str:
+    if name in TRANSLATIONS:
+        raise ValueError(f"'{name}' is a translation of the pelvis, not a joint angle: its limits are the model's")
+    if name in DERIVED_NAMES:
+        raise ValueError(f"'{name}' is a derived angle: limit the coordinates it comes from instead")
+    if name not in ROTATIONS:
+        raise ValueError(f"'{name}' is not a joint angle of the model{suggest(name, ROTATIONS)}")
+    return name
+
+
+def _joint_centre(name: str) -> str:
+    if name not in MODEL_JOINT_CENTRES:
+        raise ValueError(f"'{name}' is not one of the model's joint centres{suggest(name, MODEL_JOINT_CENTRES)}")
+    return name
+
+
+def _finite(value: float) -> float:
+    if not math.isfinite(value):
+        raise ValueError(f"must be finite, got {value}")
+    return value
+
+
+Finite = Annotated[float, AfterValidator(_finite)]
+Sigma2Group = Annotated[str, AfterValidator(_sigma2_group)]
+Sigma2 = Annotated[float, Field(gt=0), AfterValidator(_finite)]
+RotationName = Annotated[str, AfterValidator(_rotation)]
+JointCentreName = Annotated[str, AfterValidator(_joint_centre)]
+Variance = Annotated[float, Field(gt=0), AfterValidator(_finite)]
+Identifier = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]*$", max_length=64)]
+
+
+class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    sigma2: dict[str, float] = Field(
+
+class AxisValues(_Strict):
+    """One value per model axis: x forward, y up, z to the subject's right."""
+
+    x: Finite
+    y: Finite
+    z: Finite
+
+    def as_tuple(self) -> tuple[float, float, float]:
+        return (self.x, self.y, self.z)
+
+
+class AxisVariances(AxisValues):
+    x: Variance
+    y: Variance
+    z: Variance
+
+
+class MeasurementNoise(_Strict):
+    """R: joint-centre error variances (m²) along the model axes, optionally per joint centre, and an
+    optional systematic error (m) subtracted from every centre."""
+
+    variance: AxisVariances = AxisVariances(**dict(zip("xyz", PAPER_R_MODEL_XYZ, strict=True)))
+    per_joint: dict[JointCentreName, tuple[Variance, Variance, Variance]] | None = Field(
+        default=None, description="every model joint centre's [x, y, z] variances (m²), replacing `variance`"
+    )
+    bias: AxisValues | None = None
+
+    @field_validator("per_joint")
+    @classmethod
+    def _every_joint_centre(
+        cls, table: dict[str, tuple[float, float, float]] | None
+    ) -> dict[str, tuple[float, float, float]] | None:
+        missing = [name for name in MODEL_JOINT_CENTRES if table is not None and name not in table]
+        if missing:
+            raise ValueError(f"needs all {len(MODEL_JOINT_CENTRES)} joint centres; missing {missing}")
+        return table
+
+
+class FilterTuning(_Strict):
+    """Everything the constrained EKF needs besides the model. All fields have the paper's defaults."""
+
+    sigma2: dict[Sigma2Group, Sigma2] = Field(
         default_factory=lambda: dict(DEFAULT_SIGMA2),
         description="σ² of eq. 6 by group (SIGMA2_GROUPS); groups left out keep their default",
     )
-    sigma2_per_coordinate: dict[str, float] = Field(
+    sigma2_per_coordinate: dict[str, Finite] = Field(
         default_factory=dict, description="σ² for single coordinates (OpenSim names), overriding their group"
     )
-    r_camera_xyz: tuple[float, float, float] = Field(
-        PAPER_R_CAMERA_XYZ, description="joint-centre error variance (m²) along the Kinect camera x, y, z axes"
-    )
-    r_per_joint_camera_xyz: list[tuple[float, float, float]] | None = Field(
-        None, description="15 rows (model joint-centre order) of camera-axis variances (m²), replacing r_camera_xyz"
-    )
-    bias_camera_xyz: tuple[float, float, float] = Field(
-        (0.0, 0.0, 0.0), description="systematic joint-centre error (m) in camera axes, subtracted from every centre"
-    )
+    r: MeasurementNoise = MeasurementNoise()
     pelvis_error_correlation: float = Field(
         0.99,
         ge=0.0,
@@ -69,8 +164,8 @@ class FilterTuning(BaseModel):
     length_bound_fraction: float = Field(
         0.2, gt=0.0, lt=1.0, description="segment lengths stay within ± this fraction of their initial estimate"
     )
-    joint_limits: dict[str, tuple[float, float]] = Field(
-        default_factory=dict, description="(lower, upper) in rad (m for pelvis_t*) overriding the model's limits"
+    joint_limits_deg: dict[RotationName, tuple[Finite, Finite]] = Field(
+        default_factory=dict, description="(lower, upper) in degrees, overriding the model's limits"
     )
     p0_scale: float = Field(1.0, gt=0.0, description="P0 = p0_scale · I (the paper uses I)")
     nis_quantile: float = Field(
@@ -121,58 +216,51 @@ class FilterTuning(BaseModel):
         "collapses to length_settled_sd_m²): a Kinect leg folded in a squat can no longer stretch the shank",
     )
     length_settled_sd_m: float = Field(0.005, gt=0.0, description="SD (m) of a segment length once it is learnt")
-    foot_contact: tuple[str, ...] = Field(
+    foot_contact: tuple[Literal["right", "left"], ...] = Field(
         (),
         description="feet that stay on the floor during the exercise ('right', 'left'): once the lengths are "
         "learnt, the ankle is measured at its standing place (the median Kinect ankle of the learning window) "
         "with contact_sd_m, instead of where the Kinect puts it",
     )
     contact_sd_m: float = Field(0.01, gt=0.0, description="SD (m) of the foot-contact pseudo-measurement, per axis")
-    shoulder: str = Field(
+    shoulder: Literal["euler", "exp"] = Field(
         "euler",
         description="the filter's shoulder parameters: 'euler' (the Z-X-Y angles, singular at ±90° adduction) or "
         "'exp' (exponential coordinates, no singularity in the range of motion; reported as the Z-X-Y angles)",
     )
-    projection: str = Field(
+    projection: Literal["euclidean", "covariance"] = Field(
         "euclidean", description="constraint projection weight: 'euclidean' (W = I, eq. 5) or 'covariance' (W = P⁻¹)"
     )
 
+    @property
+    def joint_limits(self) -> dict[str, tuple[float, float]]:
+        """`joint_limits_deg` in radians, as the filter's bounds take them."""
+        return {name: (math.radians(lo), math.radians(hi)) for name, (lo, hi) in self.joint_limits_deg.items()}
+
     @field_validator("sigma2")
     @classmethod
-    def _known_groups(cls, value: dict[str, float]) -> dict[str, float]:
-        unknown = sorted(set(value) - set(SIGMA2_GROUPS))
-        if unknown:
-            raise ValueError(f"unknown σ² group(s) {unknown}; known: {', '.join(SIGMA2_GROUPS)}")
+    def _with_defaults(cls, value: dict[str, float]) -> dict[str, float]:
         return {**DEFAULT_SIGMA2, **value}
 
-    @field_validator("sigma2", "sigma2_per_coordinate")
+    @field_validator("sigma2_per_coordinate")
     @classmethod
     def _non_negative(cls, value: dict[str, float]) -> dict[str, float]:
-        bad = {k: v for k, v in value.items() if not (v >= 0.0 and v < float("inf"))}
+        bad = {k: v for k, v in value.items() if not v >= 0.0}
         if bad:
-            raise ValueError(f"σ² must be finite and >= 0, got {bad}")
+            raise ValueError(f"σ² must be >= 0, got {bad}")
         return value
 
-    @field_validator("r_camera_xyz", "bias_camera_xyz")
+    @field_validator("joint_limits_deg")
     @classmethod
-    def _finite_triplet(cls, value: tuple[float, float, float]) -> tuple[float, float, float]:
-        if not all(abs(v) < float("inf") for v in value):
-            raise ValueError(f"values must be finite, got {value}")
-        return value
-
-    @field_validator("r_per_joint_camera_xyz")
-    @classmethod
-    def _fifteen_rows(cls, value: list[tuple[float, float, float]] | None) -> list[tuple[float, float, float]] | None:
-        if value is not None and len(value) != 15:
-            raise ValueError(f"needs 15 rows (one per model joint centre), got {len(value)}")
-        return value
+    def _ordered_limits(cls, limits: dict[str, tuple[float, float]]) -> dict[str, tuple[float, float]]:
+        for name, (lower, upper) in limits.items():
+            if not lower < upper:
+                raise ValueError(f"{name}: lower limit {lower} must be below the upper limit {upper}")
+        return limits
 
     @field_validator("foot_contact")
     @classmethod
-    def _known_feet(cls, value: tuple[str, ...]) -> tuple[str, ...]:
-        unknown = sorted(set(value) - {"right", "left"})
-        if unknown:
-            raise ValueError(f"foot_contact takes 'right' and/or 'left', got {unknown}")
+    def _once_each(cls, value: tuple[str, ...]) -> tuple[str, ...]:
         return tuple(dict.fromkeys(value))
 
     @model_validator(mode="after")
@@ -183,26 +271,37 @@ class FilterTuning(BaseModel):
             )
         return self
 
-    @field_validator("shoulder")
-    @classmethod
-    def _known_shoulder(cls, value: str) -> str:
-        if value not in ("euler", "exp"):
-            raise ValueError(f"shoulder must be 'euler' or 'exp', got {value!r}")
-        return value
 
-    @field_validator("projection")
-    @classmethod
-    def _known_projection(cls, value: str) -> str:
-        if value not in ("euclidean", "covariance"):
-            raise ValueError(f"projection must be 'euclidean' or 'covariance', got {value!r}")
-        return value
+class Provenance(_Strict):
+    """How a tuning was made: method, data, date and whatever a reader needs to trust or redo it."""
 
-    @model_validator(mode="after")
-    def _positive_variances(self) -> FilterTuning:
-        rows = self.r_per_joint_camera_xyz or [self.r_camera_xyz]
-        if any(not (v > 0.0) for row in rows for v in row):
-            raise ValueError("measurement variances must be > 0 (m²)")
-        for name, (lo, hi) in self.joint_limits.items():
-            if not lo < hi:
-                raise ValueError(f"joint_limits[{name!r}]: lower {lo} must be below upper {hi}")
-        return self
+    method: str
+    data: str
+    date: _dt.date
+    notes: str = ""
+
+
+class TuningProfile(FilterTuning):
+    """A tuning profile file: the filter's tuning for one exercise, what it was made for and how."""
+
+    schema_version: Literal[2] = Field(default=TUNING_SCHEMA, description="layout of the file; 1 when absent")
+    id: Identifier
+    model_variant: str = DEFAULT_VARIANT
+    provenance: Provenance
+
+    @field_validator("model_variant")
+    @classmethod
+    def _known_variant(cls, variant: str) -> str:
+        if variant not in MODEL_VARIANTS:
+            raise ValueError(f"unknown model variant '{variant}'{suggest(variant, MODEL_VARIANTS)}")
+        return variant
+
+    def to_json(self) -> dict:
+        """The file's content: the schema version, identity, the fields this tuning sets, provenance last."""
+        values = self.model_dump(mode="json", exclude_unset=True)
+        head = {"schema_version": TUNING_SCHEMA, "id": self.id, "model_variant": self.model_variant}
+        body = {k: v for k, v in values.items() if k not in head and k != "provenance"}
+        return {**head, **body, "provenance": values["provenance"]}
+
+
+TUNING_FIELDS: tuple[str, ...] = tuple(TuningProfile.model_fields)

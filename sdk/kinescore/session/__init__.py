@@ -12,7 +12,7 @@ from kinescore.session.results import (
     TrackingQuality,
     TrackingRegained,
 )
-from kinescore.session.session import Session, filter_tuning
+from kinescore.session.session import Session
 
 __all__ = [
     "ClockReset",
@@ -26,5 +26,4 @@ __all__ = [
     "TrackingLost",
     "TrackingQuality",
     "TrackingRegained",
-    "filter_tuning",
 ]

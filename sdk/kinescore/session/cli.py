@@ -61,10 +61,11 @@ def _header(args: argparse.Namespace):
 
 
 def _run(args: argparse.Namespace):
+    from kinescore.exercise.overrides import parse_assignments
     from kinescore.session.offline import run_recording
 
     recording = read_recording(args.recording, args.format)
-    run = run_recording(recording, args.exercise, overrides=args.set, height_m=args.height)
+    run = run_recording(recording, args.exercise, overrides=parse_assignments(args.set), height_m=args.height)
     if not run.summary.frames_used:  # a report or table of nothing would read as "0 repetitions done"
         raise RecordingError(
             str(args.recording),
@@ -97,6 +98,7 @@ def _report(args: argparse.Namespace) -> int:
 
 def _progress(args: argparse.Namespace) -> int:
     from kinescore.cli import CliError
+    from kinescore.exercise.overrides import parse_assignments
     from kinescore.session.offline import run_recording
     from kinescore.session.progress import SessionEntry, read_session_log, write_progress
     from kinescore.session.report import print_to_pdf
@@ -116,7 +118,7 @@ def _progress(args: argparse.Namespace) -> int:
             and (args.sensor is None or e.sensor_id == args.sensor)
         ]
     for path in args.recordings:
-        summary = run_recording(read_recording(path), args.exercise, overrides=args.set).summary
+        summary = run_recording(read_recording(path), args.exercise, overrides=parse_assignments(args.set)).summary
         if not summary.frames_used:
             skipped.append(f"{path}: no body was tracked; left out")
             continue

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable
 from dataclasses import dataclass
 
+from kinescore.exercise import Overrides
 from kinescore.sensors import Recording
 from kinescore.session.results import FrameResult, SessionSummary
 from kinescore.session.session import Session
@@ -18,10 +18,10 @@ class OfflineRun:
 
 
 def run_recording(
-    recording: Recording, exercise: str, *, overrides: Iterable[str] = (), height_m: float | None = None
+    recording: Recording, exercise: str, *, overrides: Overrides | None = None, height_m: float | None = None
 ) -> OfflineRun:
     """Push every frame of a recording through a new session and finish it."""
-    session = Session(exercise, overrides=list(overrides), height_m=height_m)
+    session = Session(exercise, overrides=overrides, height_m=height_m)
     results = [session.push(frame) for frame in recording.frames]
     summary = session.finish()
     return OfflineRun(session, results, summary)

@@ -72,7 +72,13 @@ class TrackingQuality(BaseModel):
 class FrameResult(BaseModel):
     session_id: str
     t: float
-    angles_deg: dict[str, float] = Field(default_factory=dict, description="joint angles by coordinate name")
+    angles_deg: dict[str, float] = Field(
+        default_factory=dict, description="joint angles (degrees) by coordinate name, derived angles included"
+    )
+    pelvis_position_m: dict[str, float] = Field(
+        default_factory=dict,
+        description="the pelvis position (m, model axes: x forward, y up, z right) by coordinate: pelvis_tx/ty/tz",
+    )
     lengths_m: dict[str, float] = Field(default_factory=dict, description="segment lengths")
     active_constraints: list[str] = Field(default_factory=list, description="limits the estimate is held at")
     quality: TrackingQuality | None = None

@@ -12,17 +12,16 @@ from __future__ import annotations
 
 import math
 import uuid
-from collections.abc import Iterable
 from pathlib import Path
 from typing import Literal
 
 import numpy as np
 
-from kinescore.exercise import Profile, RepCompleted, RepetitionDetector, SetCompleted, TuningProfile, load_profile
-from kinescore.filter import ConstrainedEKF, FilterTuning
+from kinescore.exercise import Overrides, Profile, RepCompleted, RepetitionDetector, SetCompleted, load_profile
+from kinescore.filter import ConstrainedEKF
 from kinescore.model import BodyModel, derived_angles
 from kinescore.sensors import Frame
-from kinescore.sensors.mapping import CAMERA_TO_MODEL, MODEL_JOINT_CENTRES, N_JOINT_CENTRES, model_measurement
+from kinescore.sensors.mapping import N_JOINT_CENTRES, model_measurement
 from kinescore.session.results import (
     ClockReset,
     FilterReinitialised,
@@ -46,34 +45,6 @@ DEFAULT_FRAME_STEP_S = 1.0 / 30.0
 MAX_FRAME_STEP_S = 1.0
 
 
-def filter_tuning(tuning: TuningProfile) -> FilterTuning:
-    """A tuning profile (tuning_profiles/<id>.json) as the filter's tuning: units to SI, axes to camera."""
-    r = tuning.r
-    variance = (r.variance.x, r.variance.y, r.variance.z)
-    per_joint = [tuple(r.per_joint[name]) for name in MODEL_JOINT_CENTRES] if r.per_joint else None
-    bias = (r.bias.x, r.bias.y, r.bias.z) if r.bias else (0.0, 0.0, 0.0)
-    if r.frame == "model":  # the filter takes camera axes: X_model = -z_cam, Y = y_cam, Z = x_cam
-        to_camera = np.abs(CAMERA_TO_MODEL.T)  # variances permute without sign
-        variance = tuple(to_camera @ np.array(variance))
-        per_joint = [tuple(to_camera @ np.array(v)) for v in per_joint] if per_joint else None
-        bias = tuple(CAMERA_TO_MODEL.T @ np.array(bias))
-    return FilterTuning(
-        sigma2=tuning.q_sigma2.filter_groups(),
-        r_camera_xyz=tuple(float(v) for v in variance),
-        r_per_joint_camera_xyz=per_joint,
-        bias_camera_xyz=tuple(float(v) for v in bias),
-        inferred_factor=tuning.inferred_joint_factor,
-        length_bound_fraction=tuning.length_bounds_fraction,
-        robust_joint_threshold=tuning.robust_joint_threshold,
-        length_learning_s=tuning.length_learning_s,
-        length_settled_sd_m=tuning.length_settled_sd_m,
-        foot_contact=tuple(tuning.foot_contact),
-        contact_sd_m=tuning.contact_sd_m,
-        shoulder=tuning.shoulder,
-        joint_limits={k: (math.radians(lo), math.radians(hi)) for k, (lo, hi) in tuning.joint_limits.items()},
-    )
-
-
 class Session:
     """Runs one exercise profile on a stream of skeleton frames. Not thread-safe: one caller at a time."""
 
@@ -83,9 +54,9 @@ class Session:
         *,
         height_m: float | None = None,
         session_id: str | None = None,
-        overrides: Iterable[str] = (),
+        overrides: Overrides | None = None,
     ) -> None:
-        overrides = list(overrides)
+        """`overrides`: {dotted field path: value} applied to the profile id or file (kinescore.exercise.loading)."""
         if isinstance(profile, Profile):
             if overrides:
                 raise ValueError("overrides apply to a profile id or file, not to a Profile object")
@@ -98,11 +69,14 @@ class Session:
         self.model = BodyModel.shared(variant)
         self.session_id = session_id or uuid.uuid4().hex
         self.height_m = height_m
-        self.filter = ConstrainedEKF(self.model, filter_tuning(self.profile.tuning), height_m=height_m)
+        self.filter = ConstrainedEKF(self.model, self.profile.tuning, height_m=height_m)
         self.detector = RepetitionDetector(self.profile)
         self._coordinates = self.model.coordinate_names
-        # Coordinates to display units in one product: rotations to degrees, translations stay in m.
-        self._display_scale = np.where(self.model.rotation_mask, math.degrees(1.0), 1.0)
+        # The angles go out in degrees, the pelvis position (the translations) in metres, each in its own field.
+        self._rotations = np.flatnonzero(self.model.rotation_mask)
+        self._translations = np.flatnonzero(~self.model.rotation_mask)
+        self._rotation_names = [self._coordinates[i] for i in self._rotations]
+        self._translation_names = [self._coordinates[i] for i in self._translations]
         self._frames = 0
         self._frames_used = 0
         self._errors = 0
@@ -192,6 +166,7 @@ class Session:
                 session_id=self.session_id,
                 t=t,
                 angles_deg={},
+                pelvis_position_m={},
                 lengths_m={},
                 active_constraints=[],
                 quality=quality,
@@ -208,13 +183,16 @@ class Session:
         angles = dict(zip(self._coordinates, coords.tolist(), strict=True))
         derived = derived_angles(angles)
         events.extend(self._detect(self.detector.update(t, {**angles, **derived}, valid=not out.predicted_only)))
-        angles_deg = dict(zip(self._coordinates, (coords * self._display_scale).round(4).tolist(), strict=True))
+        degrees = (coords[self._rotations] * math.degrees(1.0)).round(4).tolist()
+        angles_deg = dict(zip(self._rotation_names, degrees, strict=True))
         angles_deg.update({name: round(math.degrees(v), 4) for name, v in derived.items()})
+        pelvis = dict(zip(self._translation_names, coords[self._translations].round(4).tolist(), strict=True))
         lengths = out.params[n_coords:].round(5).tolist()
         return FrameResult.model_construct(
             session_id=self.session_id,
             t=t,
             angles_deg=angles_deg,
+            pelvis_position_m=pelvis,
             lengths_m=dict(zip(self.model.length_names, lengths, strict=True)),
             active_constraints=list(out.active_constraints),
             quality=quality,

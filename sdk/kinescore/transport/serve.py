@@ -53,6 +53,7 @@ def run(args: argparse.Namespace) -> int:
 
     from kinescore import messages as msg
     from kinescore.cli import CliError
+    from kinescore.exercise.overrides import parse_assignments
     from kinescore.transport.service import Service, default_log_path
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s", stream=sys.stderr)
@@ -60,6 +61,7 @@ def run(args: argparse.Namespace) -> int:
         raise CliError("--sensor and --exercise go together (one session at start-up)")
     if args.frame_rate is not None and args.frame_rate <= 0:
         raise CliError(f"--frame-rate must be positive (Hz), got {args.frame_rate}")
+    overrides = parse_assignments(args.set)  # a ProfileError (ValueError) names a bad --set
     log_path = None if args.no_log else (args.log or default_log_path())
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
@@ -74,12 +76,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         if args.sensor is not None:
             request = {"sensor_id": args.sensor, "exercise": args.exercise, "session_id": args.session_id}
-            bad = [item for item in args.set if "=" not in item]
-            if bad:
-                raise CliError(f"--set {bad[0]!r}: expected FIELD=VALUE, e.g. reps=12")
-            overrides = dict(item.split("=", 1) for item in args.set)
             try:
-                reply = service.start_session(msg.StartRequest(**request, set=overrides or None))
+                reply = service.start_session(msg.StartRequest(**request, overrides=overrides))
             except msg.ControlError as exc:
                 raise CliError(exc.message.error) from None
             print(f"session {reply.session_id} started: {reply.exercise} on sensor {reply.sensor_id}", flush=True)

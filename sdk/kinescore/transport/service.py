@@ -129,9 +129,9 @@ class Service:
         session_id = request.session_id or uuid.uuid4().hex
         self._check_free(session_id)
         try:
-            session = Session(exercise, height_m=request.height_m, session_id=session_id, overrides=request.overrides())
+            session = Session(exercise, height_m=request.height_m, session_id=session_id, overrides=request.overrides)
         except ValueError as exc:
-            raise msg.ControlError("bad_profile", f"exercise {exercise!r} with set={request.set}: {exc}") from None
+            raise msg.ControlError("bad_profile", f"exercise {exercise!r} with set={request.overrides}: {exc}") from None
         # BLOCK everywhere: with DROP, Zenoh drops a message after waiting 1 ms for a full queue, which a busy
         # machine does; a link blocked for 5 s (Zenoh default) is closed, so a stuck client cannot stall us.
         publishers = {

@@ -81,10 +81,10 @@ def _uiprmd_trials(args: argparse.Namespace, profile):  # noqa: ANN001, ANN202 -
 
 
 def _fixed_groups(assignments: list[str]) -> dict[str, float]:
-    """`--fix GROUP=SIGMA2` (the tuning profile's group names) as σ² by the filter's group names."""
-    from kinescore.exercise.profile import QSigma2, filter_group_name
+    """`--fix GROUP=SIGMA2` as σ² by group (kinescore.filter.SIGMA2_GROUPS)."""
+    from kinescore.filter import SIGMA2_GROUPS
 
-    known = list(QSigma2.model_fields)
+    known = list(SIGMA2_GROUPS)
     values: dict[str, float] = {}
     for text in assignments:
         group, sep, raw = text.partition("=")
@@ -94,7 +94,7 @@ def _fixed_groups(assignments: list[str]) -> dict[str, float]:
             values[group.strip()] = float(raw)
         except ValueError:
             raise ValueError(f"--fix {text!r}: {raw!r} is not a number") from None
-    return {filter_group_name(group): value for group, value in values.items()}
+    return values
 
 
 def _output_path(args: argparse.Namespace, profile_id: str) -> Path:
@@ -108,15 +108,14 @@ def _output_path(args: argparse.Namespace, profile_id: str) -> Path:
         return builtin
     out = args.out or Path.cwd() / f"{profile_id}.tuning.json"
     shipped = tuning_profiles_dir().resolve()
-    if out.resolve().parent == shipped:
-        raise ValueError(f"--out {out}: that is a shipped tuning profile; pass --write-builtin to overwrite it")
+    if out.resolve().is_relative_to(shipped):
+        raise ValueError(f"--out {out}: that is in the shipped tuning profiles; pass --write-builtin to overwrite one")
     return out
 
 
 def _run(args: argparse.Namespace) -> int:
     from kinescore.exercise import load_profile
-    from kinescore.exercise.profile import QSigma2
-    from kinescore.session import filter_tuning
+    from kinescore.filter.tuning import Provenance
     from kinescore.tuning.datasets import synthetic_trials
     from kinescore.tuning.optimal import tune_sigma2
 
@@ -136,23 +135,21 @@ def _run(args: argparse.Namespace) -> int:
             "Scripted truth stands in for a marker-based reference until the exercise is tuned on motion capture."
         )
     fixed = _fixed_groups(args.fix)
-    base = filter_tuning(start_tuning)
     result = tune_sigma2(
         trials,
         variant=profile.tuning.model_variant,
-        base=base,
+        base=start_tuning,
         max_evaluations=args.max_evaluations,
         bounds=(low, high),
         fixed=fixed,
         progress=lambda n, cost: _bar(min(n, args.max_evaluations), args.max_evaluations, f"RMSD {cost**0.5:.2f}°"),
     )
     sys.stderr.write("\n")
-    q_sigma2 = QSigma2.from_filter_groups({g: round(v, 6) for g, v in result.sigma2.items()})
-    sigma2 = q_sigma2.model_dump()
+    sigma2 = {g: round(v, 6) for g, v in result.sigma2.items()}
     tuning = start_tuning.model_copy(
         update={
-            "q_sigma2": q_sigma2,
-            "provenance": profile.tuning.provenance.model_validate(
+            "sigma2": sigma2,
+            "provenance": Provenance.model_validate(
                 {
                     "method": f"optimal (eq. 8, trust-region-reflective on log10 σ², box [{low:g}, {high:g}])"
                     + (f"; held fixed: {', '.join(args.fix)}" if args.fix else ""),
@@ -168,7 +165,7 @@ def _run(args: argparse.Namespace) -> int:
             ),
         }
     )
-    out.write_text(json.dumps(tuning.model_dump(mode="json"), indent=2) + "\n", encoding="utf-8")
+    out.write_text(json.dumps(tuning.to_json(), indent=2) + "\n", encoding="utf-8")
     print(
         json.dumps(
             {

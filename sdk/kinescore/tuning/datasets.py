@@ -163,7 +163,6 @@ def measurement_noise_from_data(trials: Sequence[PairedTrial]) -> tuple[Measurem
     distribution = r_from_alignments([t.alignment for t in trials])
     var, mean = distribution.per_axis_var_m2, distribution.per_axis_mean_m
     noise = MeasurementNoise(
-        frame="model",
         variance={"x": float(var[0]), "y": float(var[1]), "z": float(var[2])},
         per_joint={
             j: tuple(float(v) for v in distribution.per_joint_var_m2[i]) for i, j in enumerate(MODEL_JOINT_CENTRES)

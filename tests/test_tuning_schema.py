@@ -1,0 +1,130 @@
+"""The tuning schema the filter owns: the shipped files give the filter exactly what they gave it before
+the schema had one set of names and one frame, schema 1 files still load, mistakes still get one error."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import warnings
+from pathlib import Path
+
+import pytest
+
+from kinescore.cli import main
+from kinescore.exercise import ProfileError, builtin_ids, load_profile
+from kinescore.exercise.loading import load_tuning_file
+from kinescore.filter import FilterTuning
+from kinescore.filter.noise import measurement_bias, measurement_variances, sigma2_per_coordinate
+from kinescore.filter.tuning import TUNING_SCHEMA
+from kinescore.resources import exercises_dir, tuning_profiles_dir
+from kinescore.session import Session
+
+SCHEMA1 = Path(__file__).parent / "data" / "tuning_schema1"
+BEFORE = json.loads((SCHEMA1 / "filter_inputs_before_schema2.json").read_text())
+
+
+def filter_inputs(tuning: FilterTuning, coordinates: list[str]) -> dict:
+    """What the filter takes from a tuning, as the fixture holds it (JSON values)."""
+    settings = {
+        name: value
+        for name, value in tuning.model_dump(mode="json", include=set(FilterTuning.model_fields)).items()
+        if name not in ("sigma2", "r", "joint_limits_deg")
+    }
+    settings["joint_limits"] = {name: list(bounds) for name, bounds in tuning.joint_limits.items()}
+    return {
+        "coordinates": coordinates,
+        "sigma2": sigma2_per_coordinate(tuple(coordinates), tuning).tolist(),
+        "variances": measurement_variances(tuning).tolist(),
+        "bias": measurement_bias(tuning).tolist(),
+        "settings": settings,
+    }
+
+
+def test_fixture_covers_every_built_in():
+    assert sorted(BEFORE) == sorted(builtin_ids())
+
+
+@pytest.mark.parametrize("profile_id", sorted(BEFORE))
+def test_shipped_profile_gives_the_filter_exactly_what_it_gave_before(profile_id):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FutureWarning)  # the shipped files are of the current schema
+        tuning = load_profile(profile_id).tuning
+    before = BEFORE[profile_id]
+    assert tuning.schema_version == TUNING_SCHEMA
+    assert filter_inputs(tuning, before["coordinates"]) == before  # exact: Q's σ², R, bias, every setting
+
+
+@pytest.mark.parametrize("profile_id", ["deep_squat", "inline_lunge"])
+def test_schema1_file_reads_as_the_shipped_schema2_file(profile_id):
+    with pytest.warns(FutureWarning, match="schema 1"):
+        old = load_tuning_file(SCHEMA1 / f"{profile_id}.json")
+    assert old == load_tuning_file(tuning_profiles_dir() / f"{profile_id}.json")
+    before = BEFORE[profile_id]
+    assert filter_inputs(old, before["coordinates"]) == before
+
+
+def test_upgrade_command_rewrites_a_schema1_file(tmp_path, capsys):
+    path = tmp_path / "mine.json"
+    shutil.copy(SCHEMA1 / "deep_squat.json", path)
+    assert main(["profiles", "upgrade", str(path)]) == 0
+    assert "schema 2" in capsys.readouterr().out
+    data = json.loads(path.read_text())
+    assert data["schema_version"] == 2 and "sigma2" in data and "q_sigma2" not in data
+    assert data["sigma2"]["lumbar"] == 7764.466426 and data["r"]["variance"] == {"x": 0.0009, "y": 0.005, "z": 0.0019}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FutureWarning)
+        assert load_tuning_file(path) == load_tuning_file(tuning_profiles_dir() / "deep_squat.json")
+
+
+def _profile_with_tuning(tmp_path: Path, tuning: dict) -> Path:
+    (tmp_path / "mine.json").write_text(json.dumps(tuning, indent=2))
+    exercise = (exercises_dir() / "deep_squat.yaml").read_text() + "tuning_profile: mine.json\n"
+    (tmp_path / "mine.yaml").write_text(exercise)
+    return tmp_path / "mine.yaml"
+
+
+def _line_of(path: Path, text: str) -> int:
+    return next(n for n, line in enumerate(path.read_text().splitlines(), 1) if text in line)
+
+
+def test_typo_in_a_schema1_file_names_its_file_line_and_spelling(tmp_path):
+    data = json.loads((SCHEMA1 / "deep_squat.json").read_text())
+    data["q_sigma2"]["kne"] = data["q_sigma2"].pop("knee")
+    exercise = _profile_with_tuning(tmp_path, data)
+    with pytest.warns(FutureWarning), pytest.raises(ProfileError) as caught:
+        load_profile(exercise)
+    error = caught.value
+    assert error.file.endswith("mine.json") and error.field == "tuning.q_sigma2.kne"
+    assert "did you mean 'knee'" in error.reason and error.line == _line_of(tmp_path / "mine.json", '"kne"')
+
+
+def test_typo_in_a_schema2_file_names_its_file_line_and_a_suggestion(tmp_path):
+    data = json.loads((tuning_profiles_dir() / "deep_squat.json").read_text())
+    data["inferred_factr"] = data.pop("inferred_factor")
+    exercise = _profile_with_tuning(tmp_path, data)
+    with pytest.raises(ProfileError) as caught:
+        load_profile(exercise)
+    error = caught.value
+    assert error.file.endswith("mine.json") and error.field == "tuning.inferred_factr"
+    assert "did you mean 'inferred_factor'" in error.reason
+    assert error.line == _line_of(tmp_path / "mine.json", '"inferred_factr"')
+
+
+def test_joint_limits_are_degrees_in_the_file_and_radians_in_the_filter():
+    profile = load_profile("deep_squat", {"tuning.joint_limits_deg.knee_angle_r": [-5, 90]})
+    assert profile.tuning.joint_limits_deg["knee_angle_r"] == (-5.0, 90.0)
+    assert profile.tuning.joint_limits["knee_angle_r"] == pytest.approx((-0.0872665, 1.5707963))
+    with pytest.raises(ProfileError, match="translation of the pelvis"):
+        load_profile("deep_squat", {"tuning.joint_limits_deg.pelvis_ty": [0, 1]})
+    with pytest.raises(ProfileError, match="did you mean 'knee_angle_r'"):
+        load_profile("deep_squat", {"tuning.joint_limits_deg.knee_angel_r": [0, 90]})
+
+
+def test_schema1_override_paths_are_read_with_the_current_names():
+    assert load_profile("deep_squat", {"tuning.q_sigma2.trunk": 3.0}).tuning.sigma2["lumbar"] == 3.0
+    assert load_profile("deep_squat", {"tuning.inferred_joint_factor": 2.0}).tuning.inferred_factor == 2.0
+
+
+def test_the_session_gives_the_profile_tuning_to_the_filter_as_it_is():
+    session = Session("inline_lunge")
+    assert session.filter.tuning is session.profile.tuning
