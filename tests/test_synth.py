@@ -58,7 +58,7 @@ def test_every_exercise_gives_the_asked_repetitions_with_the_scripted_rom(exerci
             assert rom == pytest.approx(nominal_rom_deg(motions[name], rep.rom_scale), abs=0.05), name
         assert rep.rom_deg[rep.primary] > 10.0
         assert not rep.partial
-    if script.default_sides == "alternate":
+    if script.default_sides == "alternating":
         assert [r.side for r in truth.reps] == ["right", "left", "right", "left"]
     else:
         assert {r.side for r in truth.reps} == {script.default_sides}
@@ -77,7 +77,7 @@ def test_repetition_specs_rom_tempo_pause_side_and_partial():
     ]
     truth = synthesize("hurdle_step", specs, seed=2, noise="none", sway=0.0).truth
     first, partial, third = truth.reps
-    assert (first.side, partial.side, third.side) == ("left", "left", "right")  # the second follows "alternate"
+    assert (first.side, partial.side, third.side) == ("left", "left", "right")  # the second follows "alternating"
     assert first.duration_s == pytest.approx(2.0)
     assert partial.t_start == pytest.approx(first.t_end + 0.5)
     assert third.t_start - partial.t_end == pytest.approx(0.8)  # a spec without pause: the nominal one

@@ -17,7 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 SIDES = ("left", "right", "both")
-SIDE_MODES = ("both", "left", "right", "alternate")
+SIDE_MODES = ("both", "left", "right", "alternating")
 
 # Standing at ease: knees and elbows a little bent, arms slightly away from the body.
 STANDING_REST_DEG: dict[str, float] = {
@@ -227,8 +227,8 @@ EXERCISES: dict[str, ExerciseScript] = {
         ExerciseScript(
             "stepping",
             "stepping in place, left and right alternately: hip flexion ~60°, knee flexion ~75° (paper task 2)",
-            "alternate",
-            ("alternate", "left", "right"),
+            "alternating",
+            ("alternating", "left", "right"),
             _stepping,
             duration_s=1.3,
             pause_s=0.25,
@@ -248,8 +248,8 @@ EXERCISES: dict[str, ExerciseScript] = {
         ExerciseScript(
             "trunk_tilt_frontal",
             "side bend left and right alternately: lumbar bending ~30° with a ~5° pelvis list (paper task 4)",
-            "alternate",
-            ("alternate", "left", "right"),
+            "alternating",
+            ("alternating", "left", "right"),
             _trunk_tilt_frontal,
             duration_s=3.0,
             pause_s=0.8,
@@ -271,7 +271,7 @@ EXERCISES: dict[str, ExerciseScript] = {
             "shoulder_abduction",
             "shoulder abduction in the frontal plane to ~120° (one or both arms)",
             "both",
-            ("both", "left", "right", "alternate"),
+            ("both", "left", "right", "alternating"),
             _shoulder_abduction,
             duration_s=3.0,
             pause_s=1.0,
@@ -305,8 +305,8 @@ EXERCISES: dict[str, ExerciseScript] = {
         ExerciseScript(
             "hurdle_step",
             "hurdle step: one leg raised (hip flexion ~80°, knee ~95°), alternating or one side",
-            "alternate",
-            ("alternate", "left", "right"),
+            "alternating",
+            ("alternating", "left", "right"),
             _hurdle_step,
             duration_s=2.6,
             pause_s=0.8,
@@ -328,12 +328,12 @@ def exercise_script(exercise_id: str) -> ExerciseScript:
 
 
 def rep_sides(script: ExerciseScript, mode: str | None, n_reps: int) -> list[str]:
-    """The side of each repetition for a side mode ('alternate' starts on the right)."""
+    """The side of each repetition for a side mode ('alternating' starts on the right)."""
     mode = mode or script.default_sides
     if mode not in script.allowed_sides:
         raise ValueError(
             f"exercise {script.id!r} cannot be done with sides {mode!r}; allowed: {', '.join(script.allowed_sides)}"
         )
-    if mode == "alternate":
+    if mode == "alternating":
         return ["right" if i % 2 == 0 else "left" for i in range(n_reps)]
     return [mode] * n_reps

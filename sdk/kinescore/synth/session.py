@@ -252,7 +252,7 @@ def synthesize(
     """A scripted session of `exercise` recorded by a simulated Kinect v2.
 
     reps: a number (each repetition then varies a little in ROM, tempo and pause, from the seed) or
-    one RepSpec per repetition. sides: "both" / "left" / "right" / "alternate" (the exercise's
+    one RepSpec per repetition. sides: "both" / "left" / "right" / "alternating" (the exercise's
     default if None). style: e.g. "front" / "side" for arm_raise. start: "rest", "mid" (the
     recording opens at the peak of an uncounted half repetition) or "walk_in" (the subject walks in
     from the side first). noise: a preset name ("none", "low", "paper", "harsh", "kinect") or a NoiseConfig.

@@ -136,7 +136,7 @@ def _resolve(spec: RepSpec, script: ExerciseScript, rng: np.random.Generator, va
 
 def _check_side(side: str, script: ExerciseScript, index: int) -> str:
     allowed = {"both"} if script.allowed_sides == ("both",) else {s for s in SIDES if s in script.allowed_sides}
-    if "alternate" in script.allowed_sides:
+    if "alternating" in script.allowed_sides:
         allowed |= {"left", "right"}
     if side not in allowed:
         raise ValueError(
@@ -178,7 +178,7 @@ def plan_session(
     direction = 1.0 if rng.uniform() < 0.5 else -1.0
     if start == "mid":
         side = (specs[0].side if specs and specs[0].side else None) or (default_sides[0] if specs else "both")
-        if (sides or script.default_sides) == "alternate" and side in ("left", "right"):
+        if (sides or script.default_sides) == "alternating" and side in ("left", "right"):
             side = "left" if side == "right" else "right"  # the half repetition before the first one
         up = 0.5 * (script.duration_s - script.hold_s)
         motions = script.motions(side, style)
