@@ -218,3 +218,20 @@ def test_forearm_elevation_is_the_angle_of_the_forearm_to_the_trunk_on_either_sh
         value = forearm(0.0, -math.pi / 2, r)
         assert value == pytest.approx(90.0 - rotation_deg, abs=1e-6)
         assert forearm(math.pi, math.pi + math.pi / 2, r + math.pi) == pytest.approx(value, abs=1e-6)
+
+
+def test_overrides_are_data_and_text_is_read_only_by_parse_assignments():
+    texts = ["reps=12", " target_rom.knee_angle_r =90.5", "repetition.signals.both.coordinates=[knee_angle_r]"]
+    assert parse_assignments(texts) == {
+        "reps": 12,
+        "target_rom.knee_angle_r": 90.5,
+        "repetition.signals.both.coordinates": ["knee_angle_r"],
+    }
+    profile = load_profile("deep_squat", {" reps ": 7})  # a key is read once, the same way everywhere
+    assert profile.exercise.reps == 7
+    with pytest.raises(TypeError, match="parse_assignments"):
+        load_profile("deep_squat", ["reps=7"])  # type: ignore[arg-type]
+    with pytest.raises(ProfileError, match="expected FIELD=VALUE"):
+        parse_assignments(["reps"])
+    with pytest.raises(ProfileError, match="dotted field path"):
+        load_profile("deep_squat", {"target_rom..knee_angle_r": 90})

@@ -11,6 +11,10 @@ what they spread (docs/protocol.md, "Latency and load", has what each layout sus
 Sessions do not depend on any client: they live until
 their set is complete, a stop request, or the service's shutdown, and each finished session is
 published, kept for late summary queries and appended to a JSONL log.
+
+One module of ~470 lines, one class: control, frames, queries and the log all read and write the same
+state under the same lock (the running sessions, sessions by sensor and frame thread, finished
+summaries); split into modules, each part would reach into the others' dicts.
 """
 
 from __future__ import annotations
