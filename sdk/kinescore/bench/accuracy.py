@@ -22,6 +22,7 @@ from kinescore.model.geometric import geometric_parameters
 from kinescore.model.ik import fit_frame
 from kinescore.sensors import recording_measurement
 from kinescore.synth import synthesize
+from kinescore.terminal import Track, no_progress
 
 
 def _thetas(*numbers: int) -> tuple[str, ...]:
@@ -91,26 +92,29 @@ def _estimates(model: BodyModel, result, methods: tuple[str, ...]) -> dict[str, 
     return out
 
 
-def evaluate_variant(variant: str, methods: tuple[str, ...], tasks: dict[str, tuple[str, ...]] = TASKS) -> dict:
-    """Per method: RMSD/CC per (task, joint) averaged over seeds, their means, the length error."""
+def evaluate_variant(
+    variant: str, methods: tuple[str, ...], tasks: dict[str, tuple[str, ...]] = TASKS, track: Track = no_progress
+) -> dict:
+    """Per method: RMSD/CC per (task, joint) averaged over seeds, their means, the length error (`track`:
+    the sessions)."""
     model = BodyModel(variant)
     per: dict[str, dict[str, dict[str, list[tuple[float, float]]]]] = {m: {} for m in methods}
     length_err: dict[str, list[float]] = {m: [] for m in methods}
-    for task, joints in tasks.items():
-        for seed in SEEDS:
-            result = synthesize(task, reps=REPS, seed=seed, noise="paper")
-            truth = result.truth
-            truth_index = {n: i for i, n in enumerate(truth.coordinate_names)}
-            true_lengths = truth.params[0, truth.n_coords :]
-            for method, est in _estimates(model, result, methods).items():
-                table = per[method].setdefault(task, {})
-                for joint in joints:
-                    estimate = est.params[:, model.index(joint)]
-                    table.setdefault(joint, []).append(_rmsd_cc(estimate, truth.params[est.rows, truth_index[joint]]))
-                late = truth.times[est.rows] >= LENGTH_AFTER_S
-                lengths = est.params[late, model.n_coords :]
-                if lengths.size and np.isfinite(lengths).any():
-                    length_err[method].append(float(np.nanmean(np.abs(lengths - true_lengths)) * 100.0))
+    sessions = [(task, joints, seed) for task, joints in tasks.items() for seed in SEEDS]
+    for task, joints, seed in track(sessions, f"{variant} sessions"):
+        result = synthesize(task, reps=REPS, seed=seed, noise="paper")
+        truth = result.truth
+        truth_index = {n: i for i, n in enumerate(truth.coordinate_names)}
+        true_lengths = truth.params[0, truth.n_coords :]
+        for method, est in _estimates(model, result, methods).items():
+            table = per[method].setdefault(task, {})
+            for joint in joints:
+                estimate = est.params[:, model.index(joint)]
+                table.setdefault(joint, []).append(_rmsd_cc(estimate, truth.params[est.rows, truth_index[joint]]))
+            late = truth.times[est.rows] >= LENGTH_AFTER_S
+            lengths = est.params[late, model.n_coords :]
+            if lengths.size and np.isfinite(lengths).any():
+                length_err[method].append(float(np.nanmean(np.abs(lengths - true_lengths)) * 100.0))
     summary: dict = {"variant": variant, "methods": {}}
     for method in methods:
         cells = {
@@ -135,15 +139,15 @@ def evaluate_variant(variant: str, methods: tuple[str, ...], tasks: dict[str, tu
     return summary
 
 
-def bench_accuracy(variant: str = DEFAULT_VARIANT, compare_variants: bool = True) -> dict:
+def bench_accuracy(variant: str = DEFAULT_VARIANT, compare_variants: bool = True, track: Track = no_progress) -> dict:
     with threadpool_limits(1):
-        main = evaluate_variant(variant, tuple(METHODS))
+        main = evaluate_variant(variant, tuple(METHODS), track=track)
         result = {"default": main, "variants": {}}
         if compare_variants:
             for other in MODEL_VARIANTS:
                 if other in ("lumbar_bending",):
                     continue
-                summary = main if other == variant else evaluate_variant(other, ("cekf", "cekf_smoothed"))
+                summary = main if other == variant else evaluate_variant(other, ("cekf", "cekf_smoothed"), track=track)
                 result["variants"][other] = {
                     m: {k: summary["methods"][m][k] for k in ("mean_rmsd_deg", "mean_cc", "length_error_after_2s_cm")}
                     for m in ("cekf", "cekf_smoothed")

@@ -104,9 +104,10 @@ def _speed(args: argparse.Namespace) -> int:
 
 def _accuracy(args: argparse.Namespace) -> int:
     from kinescore.bench.accuracy import bench_accuracy, markdown
+    from kinescore.terminal import progress
 
     variant = _default_variant(args.variant)
-    result = bench_accuracy(variant)
+    result = bench_accuracy(variant, track=progress)
     if args.markdown:
         command = f"kinescore bench accuracy --variant {variant} --markdown {args.markdown}"
         with open(args.markdown, "w", encoding="utf-8") as handle:
@@ -155,9 +156,10 @@ def _real(args: argparse.Namespace) -> int:
     except ValueError:
         raise ValueError(f"--subjects takes comma-separated subject numbers, got {args.subjects!r}") from None
     from kinescore.bench.real import bench_real, table
+    from kinescore.terminal import log_stream, progress
 
     exercises = [e for e in args.exercises.split(",") if e] if args.exercises else None
-    result = bench_real(args.data, exercises, subjects, kinds, devices, log=sys.stderr)
+    result = bench_real(args.data, exercises, subjects, kinds, devices, log=log_stream(), track=progress)
     if args.json is True:
         print(json.dumps(result))
     elif args.json:

@@ -55,6 +55,7 @@ from kinescore.exercise import RepCompleted, load_profile
 from kinescore.model import BodyModel
 from kinescore.sensors import read_recording, recording_measurement
 from kinescore.sensors.readers.uiprmd_layout import UIPRMD_MOVEMENTS, uiprmd_movement
+from kinescore.terminal import Track, no_progress
 
 
 def bench_movement(
@@ -220,12 +221,15 @@ def bench_real(
     kinds: Sequence[str] = KINDS,
     devices: Sequence[str] = ("kinect", "vicon"),
     log=None,
+    track: Track = no_progress,
 ) -> dict:
+    """Every exercise's bench (default: all UI-PRMD movements), KERAAL's trials; `log` gets a line per
+    session, `track` the movements done."""
     uiprmd = data / "UI-PRMD" if (data / "UI-PRMD").is_dir() else data
     keraal = data / "KERAAL"
     started = time.perf_counter()
     movements = []
-    for exercise in exercises or sorted(UIPRMD_MOVEMENTS, key=UIPRMD_MOVEMENTS.__getitem__):
+    for exercise in track(exercises or sorted(UIPRMD_MOVEMENTS, key=UIPRMD_MOVEMENTS.__getitem__), "movements"):
         movements.append(bench_movement(uiprmd, exercise, subjects, kinds, devices, log=log))
     result: dict[str, Any] = {"movements": movements}
     if keraal.is_dir() and "kinect" in devices:

@@ -27,13 +27,14 @@ def _run(args: argparse.Namespace) -> int:
     require_extra("eval", "kinescore evaluate")
     from kinescore.evaluation.uiprmd import evaluate_uiprmd
     from kinescore.exercise.profile import load_tuning_file
+    from kinescore.terminal import progress
 
     try:
         subjects = [int(s) for s in args.subjects.split(",")]
     except ValueError:
         raise ValueError(f"--subjects takes comma-separated integers, got {args.subjects!r}") from None
     tuning = load_tuning_file(args.tuning) if args.tuning else None
-    result = evaluate_uiprmd(args.data, args.exercise, subjects, tuning=tuning, figures=args.figures)
+    result = evaluate_uiprmd(args.data, args.exercise, subjects, tuning=tuning, figures=args.figures, track=progress)
     text = json.dumps(result, indent=2)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)

@@ -45,6 +45,7 @@ from kinescore.reference.angles import derived_series
 from kinescore.reference.quality import ReferenceQuality, reference_quality
 from kinescore.reference.vicon_angles import read_vicon_angles
 from kinescore.sensors.readers.uiprmd_layout import parse_repetition, uiprmd_movement
+from kinescore.terminal import Track, no_progress
 from kinescore.tuning.datasets import PairedTrial, classical_tuning, uiprmd_trials
 
 # UI-PRMD Kinect joint index of (the joint, its child) for the angles that map cleanly.
@@ -134,26 +135,30 @@ def evaluate_uiprmd(
     subjects: Sequence[int] = (1, 2),
     tuning: TuningProfile | None = None,
     figures: Path | None = None,
+    track: Track = no_progress,
 ) -> dict[str, object]:
-    """The evaluation as a JSON-ready dict (see the module doc); PNGs into `figures` if given."""
+    """The evaluation as a JSON-ready dict (see the module doc); PNGs into `figures` if given; `track` is
+    told the progress of the slow loops (kinescore.terminal)."""
     root = Path(root)
     profile = load_profile(exercise_id)
     tuning = tuning or profile.tuning
     model = BodyModel(tuning.model_variant)
     loaded: list[PairedTrial] = []
     for subject in subjects:
-        loaded.extend(uiprmd_trials(root, profile.id, subject, model))
-    checks = {t.name: check_reference(root, t, model) for t in loaded}
+        loaded.extend(uiprmd_trials(root, profile.id, subject, model, track))
+    checks = {t.name: check_reference(root, t, model) for t in track(loaded, "reference checks")}
     trials = [t for t in loaded if not checks[t.name].failed]
     if not trials:
         raise ValueError(f"{profile.id}: the reference of every repetition failed its check: {sorted(checks)}")
     joints = list(profile.exercise.joints_of_interest)
     optimal = tuning
     classical = classical_tuning(trials, optimal)
-    estimates = {"optimal": [run_filter(model, optimal, t) for t in trials]}
-    estimates["classical"] = [run_filter(model, classical, t) for t in trials]
-    estimates["smoothed"] = [run_filter(model, optimal, t, smooth=True) for t in trials]
-    estimates["geometric"] = [baselines.geometric_series(model, t.centres) for t in trials]
+    estimates: dict[str, list[np.ndarray]] = {"optimal": [], "classical": [], "smoothed": [], "geometric": []}
+    for t in track(trials, "filter runs"):
+        estimates["optimal"].append(run_filter(model, optimal, t))
+        estimates["classical"].append(run_filter(model, classical, t))
+        estimates["smoothed"].append(run_filter(model, optimal, t, smooth=True))
+        estimates["geometric"].append(baselines.geometric_series(model, t.centres))
     references = [{j: trial.reference_angle(j) for j in joints} for trial in trials]
 
     series: dict[str, Series] = {
@@ -166,7 +171,7 @@ def evaluate_uiprmd(
         series["kinect"] = [{j: o[j] for j in kinect_joints if j in o} for o in own]
     _on_common_frames(series, references, joints)
     per_method = {m: _per_repetition(runs, references) for m, runs in series.items()}
-    sweep = _one_euro_sweep(series["geometric"], trials, references)
+    sweep = _one_euro_sweep(series["geometric"], trials, references, track)
     best = min(sweep, key=lambda row: (row["mean_rmsd_deg"] is None, row["mean_rmsd_deg"] or 0.0))
     per_method["one_euro_best"] = _per_repetition(
         _one_euro_runs(series["geometric"], trials, best["parameters"]), references
@@ -221,10 +226,12 @@ def _one_euro_runs(geometric: Series, trials: Sequence[PairedTrial], parameters:
     ]
 
 
-def _one_euro_sweep(geometric: Series, trials: Sequence[PairedTrial], references: Series) -> list[dict[str, Any]]:
+def _one_euro_sweep(
+    geometric: Series, trials: Sequence[PairedTrial], references: Series, track: Track = no_progress
+) -> list[dict[str, Any]]:
     """Every ONE_EURO_SWEEP setting on the same frames: {"parameters", "mean_rmsd_deg", "mean_cc"}."""
     rows = []
-    for parameters in ONE_EURO_SWEEP:
+    for parameters in track(ONE_EURO_SWEEP, "One-Euro sweep"):
         reps = _per_repetition(_one_euro_runs(geometric, trials, parameters), references)
         summary = summarise(method_result("one_euro", [t.name for t in trials], reps))
         rows.append(

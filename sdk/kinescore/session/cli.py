@@ -63,9 +63,12 @@ def _header(args: argparse.Namespace):
 def _run(args: argparse.Namespace):
     from kinescore.exercise.overrides import parse_assignments
     from kinescore.session.offline import run_recording
+    from kinescore.terminal import progress
 
     recording = read_recording(args.recording, args.format)
-    run = run_recording(recording, args.exercise, overrides=parse_assignments(args.set), height_m=args.height)
+    run = run_recording(
+        recording, args.exercise, overrides=parse_assignments(args.set), height_m=args.height, track=progress
+    )
     if not run.summary.frames_used:  # a report or table of nothing would read as "0 repetitions done"
         raise RecordingError(
             str(args.recording),

@@ -8,6 +8,7 @@ from kinescore.exercise import Overrides
 from kinescore.sensors import Recording
 from kinescore.session.results import FrameResult, SessionSummary
 from kinescore.session.session import Session
+from kinescore.terminal import Track, no_progress
 
 
 @dataclass
@@ -18,11 +19,16 @@ class OfflineRun:
 
 
 def run_recording(
-    recording: Recording, exercise: str, *, overrides: Overrides | None = None, height_m: float | None = None
+    recording: Recording,
+    exercise: str,
+    *,
+    overrides: Overrides | None = None,
+    height_m: float | None = None,
+    track: Track = no_progress,
 ) -> OfflineRun:
-    """Push every frame of a recording through a new session and finish it."""
+    """Push every frame of a recording through a new session and finish it (`track`: the frames)."""
     session = Session(exercise, overrides=overrides, height_m=height_m)
-    results = [session.push(frame) for frame in recording.frames]
+    results = [session.push(frame) for frame in track(recording.frames, "frames")]
     summary = session.finish()
     return OfflineRun(session, results, summary)
 

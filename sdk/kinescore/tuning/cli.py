@@ -41,13 +41,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=_run)
 
 
-def _bar(done: int, total: int, text: str) -> None:
-    width = 30
-    filled = min(width, int(width * done / max(total, 1)))
-    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {text}   ")
-    sys.stderr.flush()
-
-
 def _uiprmd_trials(args: argparse.Namespace, profile):  # noqa: ANN001, ANN202 - Profile, (trials, tuning, data, notes)
     from kinescore.model import BodyModel
     from kinescore.tuning.datasets import (
@@ -116,6 +109,7 @@ def _output_path(args: argparse.Namespace, profile_id: str) -> Path:
 def _run(args: argparse.Namespace) -> int:
     from kinescore.exercise import load_profile
     from kinescore.filter.tuning import Provenance
+    from kinescore.terminal import progress_bar
     from kinescore.tuning.datasets import synthetic_trials
     from kinescore.tuning.optimal import tune_sigma2
 
@@ -135,6 +129,14 @@ def _run(args: argparse.Namespace) -> int:
             "Scripted truth stands in for a marker-based reference until the exercise is tuned on motion capture."
         )
     fixed = _fixed_groups(args.fix)
+    # One step per cost evaluation of the optimiser: the start, then at most --max-evaluations (the
+    # finite-difference columns between them are filter runs, counted in the postfix).
+    bar = progress_bar(args.max_evaluations + 1, "tune", unit="step")
+
+    def step(filter_runs: int, cost: float) -> None:
+        bar.update()
+        bar.set_postfix_str(f"RMSD {cost**0.5:.2f}°, {filter_runs} filter runs")
+
     result = tune_sigma2(
         trials,
         variant=profile.tuning.model_variant,
@@ -142,9 +144,9 @@ def _run(args: argparse.Namespace) -> int:
         max_evaluations=args.max_evaluations,
         bounds=(low, high),
         fixed=fixed,
-        progress=lambda n, cost: _bar(min(n, args.max_evaluations), args.max_evaluations, f"RMSD {cost**0.5:.2f}°"),
+        progress=step,
     )
-    sys.stderr.write("\n")
+    bar.close()
     sigma2 = {g: round(v, 6) for g, v in result.sigma2.items()}
     tuning = start_tuning.model_copy(
         update={

@@ -34,6 +34,7 @@ from kinescore.reference.angles import ReferenceAngles, derived_series, referenc
 from kinescore.sensors import read_recording, recording_measurement
 from kinescore.sensors.mapping import MODEL_JOINT_CENTRES
 from kinescore.sensors.readers.uiprmd_layout import check_root, parse_repetition, repetitions, uiprmd_movement
+from kinescore.terminal import Track, no_progress
 from kinescore.tuning.optimal import TuningTrial, angle_columns
 
 # How much longer a UI-PRMD Kinect repetition may really have lasted than its frames at 30 Hz say
@@ -137,15 +138,17 @@ def load_paired_trial(root: str | Path, name: str, model: BodyModel) -> PairedTr
     )
 
 
-def uiprmd_trials(root: str | Path, exercise_id: str, subject: int, model: BodyModel) -> list[PairedTrial]:
-    """All correct repetitions of one subject for the exercise's UI-PRMD movement."""
+def uiprmd_trials(
+    root: str | Path, exercise_id: str, subject: int, model: BodyModel, track: Track = no_progress
+) -> list[PairedTrial]:
+    """All correct repetitions of one subject for the exercise's UI-PRMD movement (`track`: their reference fits)."""
     movement = uiprmd_movement(exercise_id)
     names = uiprmd_repetitions(root, movement, subject)
     if not names:
         raise FileNotFoundError(
             f"{root}: no {movement} repetitions of subject {subject} with Kinect and Vicon positions"
         )
-    return [load_paired_trial(root, n, model) for n in names]
+    return [load_paired_trial(root, n, model) for n in track(names, f"reference fits, subject {subject}")]
 
 
 def model_joints(joints: Sequence[str], model: BodyModel) -> tuple[str, ...]:
