@@ -151,9 +151,6 @@ class RepetitionSpec(_Strict):
     rest_time: float = Field(default=0.8, gt=0, description="s of stillness at rest before counting starts")
     noise_floor_deg: float = Field(default=4.0, ge=0, description="end level >= this, start level >= twice")
     rest_at_either_end: bool = Field(
-        default=False, description="the person may rest at the far end too (sit-to-stand: seated or standing)"
-    )
-    rest_at_either_end: bool = Field(
         default=False, description="a person may rest at either end of the movement (sit-to-stand: seated or standing)"
     )
 
