@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 TEST_STAMP := $(VENV)/.installed-test
 BENCH_STAMP := $(VENV)/.installed-bench
 
-.PHONY: demo test test-clients lint clean bench
+.PHONY: demo test test-clients fuzz lint clean bench
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -37,6 +37,14 @@ test: $(TEST_STAMP)
 test-clients: $(TEST_STAMP)
 	@echo "building and testing the compiled example clients (a cold Rust build takes 10-30 min)"
 	$(PY) -m pytest -v -m clients
+
+# The whole fuzz suite (`make test` runs a fast subset): >= 1000 malformed files per format, >= 10,000
+# malformed frames; prints the figures docs/security.md quotes (inputs tried, tracebacks, hangs).
+FUZZ_REPORT := $(VENV)/fuzz-report.jsonl
+fuzz: $(TEST_STAMP)
+	rm -f $(FUZZ_REPORT)
+	KINESCORE_FUZZ=full KINESCORE_FUZZ_REPORT=$(FUZZ_REPORT) $(PY) -m pytest -q -m fuzz -p no:cacheprovider
+	$(PY) -c 'import json, sys; lines = [json.loads(l) for l in open(sys.argv[1])]; print("fuzz:", ", ".join(f"{sum(x[k] for x in lines)} {k}" for k in ("inputs", "tracebacks", "hangs")))' $(FUZZ_REPORT)
 
 bench: $(BENCH_STAMP)
 	$(VENV)/bin/kinescore bench speed --json

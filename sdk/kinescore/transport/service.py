@@ -409,7 +409,8 @@ class Service:
             self._reply_error(query, exc)
         except Exception as exc:
             log.exception("query %s failed", query.key_expr)
-            self._reply_error(query, msg.ControlError("internal", f"{type(exc).__name__}: {exc}"))
+            # The exception's text stays in the log: it may hold server paths, which a remote client must not see.
+            self._reply_error(query, msg.ControlError("internal", f"{type(exc).__name__} in the service; see its log"))
         finally:
             query.drop()
 

@@ -55,6 +55,8 @@ MAX_RATE_HZ = 10_000.0
 
 
 def _closest(word: str, choices: tuple[str, ...] | list[str]) -> str:
+    if len(word) > 2 * max(map(len, choices)):  # no misspelling of a name; and difflib would take long
+        return ""
     match = difflib.get_close_matches(word, choices, n=1)
     return f" (did you mean {match[0]!r}?)" if match else ""
 
@@ -64,7 +66,7 @@ def _unknown_keys(obj: dict[str, Any], allowed: tuple[str, ...], what: str, sour
         if key not in allowed:
             raise RecordingError(
                 source,
-                f"unknown {what} field {key!r}{_closest(key, allowed)}; allowed: {', '.join(allowed)}",
+                f"unknown {what} field {shown(key)}{_closest(key, allowed)}; allowed: {', '.join(allowed)}",
                 line,
             )
 
@@ -150,13 +152,11 @@ def _well_formed_frame(obj: Any, unit_scale: float) -> Frame | None:
     positions = _NOWHERE.copy()
     if index:
         values = np.array(list(joints.values()), dtype=np.float64)
-        # (NaN and inf fail the comparison too)
-        if not (abs(t) <= MAX_ABS_TIME_S and (np.abs(values) <= MAX_ABS_VALUE).all()):
+        if not (abs(t) <= MAX_ABS_TIME_S and np.abs(values).max() <= MAX_ABS_VALUE):  # NaN fails it too
             return None
         positions[index] = values * unit_scale if unit_scale != 1.0 else values
-        absent = ~values.any(axis=1)  # the Kinect's (0, 0, 0): a joint it did not deliver
-        if absent.any():
-            rows = np.asarray(index)[absent]
+        if not values.all():  # a zero somewhere: is a joint the Kinect's (0, 0, 0), one it did not deliver?
+            rows = np.asarray(index)[~values.any(axis=1)]
             positions[rows] = np.nan
             tracking[rows] = TrackingState.NOT_TRACKED
     elif not abs(t) <= MAX_ABS_TIME_S:
@@ -177,7 +177,9 @@ def _checked_frame(obj: Any, source: str, line: int | None, unit_scale: float) -
     _unknown_keys(obj, FRAME_KEYS, "frame", source, line)
     schema = obj.get("schema", FRAME_SCHEMA)
     if schema != FRAME_SCHEMA:
-        raise RecordingError(source, f"frame schema {schema!r} is not supported (this SDK reads {FRAME_SCHEMA})", line)
+        raise RecordingError(
+            source, f"frame schema {shown(schema)} is not supported (this SDK reads {FRAME_SCHEMA})", line
+        )
     if "t" not in obj:
         raise RecordingError(source, "frame has no time field 't' (seconds)", line)
     t = _number(obj["t"])
@@ -198,7 +200,7 @@ def _checked_frame(obj: Any, source: str, line: int | None, unit_scale: float) -
     tracking = np.full(N_KINECT_JOINTS, TrackingState.NOT_TRACKED, dtype=np.int8)
     for name, xyz in joints.items():
         if name not in KINECT_INDEX:
-            raise RecordingError(source, f"joints: unknown joint {name!r}{_closest(name, KINECT_JOINTS)}", line)
+            raise RecordingError(source, f"joints: unknown joint {shown(name)}{_closest(name, KINECT_JOINTS)}", line)
         if not isinstance(xyz, list) or len(xyz) != 3:
             raise RecordingError(source, f"joints.{name}: expected [x, y, z], got {shown(xyz)}", line)
         index = KINECT_INDEX[name]
@@ -208,7 +210,7 @@ def _checked_frame(obj: Any, source: str, line: int | None, unit_scale: float) -
             tracking[index] = TrackingState.TRACKED
     for name, state in tracking_obj.items():
         if name not in KINECT_INDEX:
-            raise RecordingError(source, f"tracking: unknown joint {name!r}{_closest(name, KINECT_JOINTS)}", line)
+            raise RecordingError(source, f"tracking: unknown joint {shown(name)}{_closest(name, KINECT_JOINTS)}", line)
         if not isinstance(state, str) or state not in TRACKING_BY_NAME:
             raise RecordingError(
                 source,
