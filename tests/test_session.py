@@ -158,3 +158,32 @@ def test_sessions_share_the_model_and_not_its_workspace(keraal) -> None:
         thread.join()
     for result in results.values():
         assert result.angles_deg == last_expected.angles_deg
+
+
+def test_a_tracking_gap_holds_the_last_measured_pose_after_the_prediction_window() -> None:
+    """An avatar driven by the frames must not fly off during a 2 s gap (issue 14): predict 0.2 s, then hold."""
+    from kinescore.sensors.frame import Frame
+    from kinescore.session.session import PREDICTION_WINDOW_S
+    from kinescore.synth import synthesize
+
+    frames = synthesize("deep_squat", reps=2, seed=4).recording.frames
+    gap = range(60, 120)  # 2 s at 30 Hz with no body
+    session = Session("deep_squat")
+    results = []
+    for k, frame in enumerate(frames):
+        if k in gap:
+            frame = Frame(frame.t, np.full_like(frame.positions, np.nan), np.zeros_like(frame.tracking))
+        results.append(session.push(frame))
+    last_measured = results[gap.start - 1]
+    t_gap = frames[gap.start - 1].t
+    for result in results[gap.start : gap.stop]:
+        assert result.quality.predicted_only
+        if result.t - t_gap > PREDICTION_WINDOW_S:
+            assert result.quality.pose_held
+            assert result.angles_deg == last_measured.angles_deg
+            assert result.pelvis_position_m == last_measured.pelvis_position_m
+        else:
+            assert not result.quality.pose_held
+    assert sum(r.quality.pose_held for r in results) >= len(gap) - 7
+    after = results[gap.stop + 5]
+    assert not after.quality.pose_held and not after.quality.predicted_only

@@ -113,7 +113,10 @@ class LegPriors:
             elif grounded[leg]:  # the foot may land at a new place, at the same height or lower
                 self.anchors[leg] += weight * (ankle[leg] - self.anchors[leg])
         known = np.isfinite(self.anchors[:, 0])
-        anchored = self.planted & known & self.lengths_settled & (~straight | raised)
+        # A foot's place constrains its leg only with its hip in view: with the body gone (a tracking gap,
+        # the person left) the places alone are no measurement of the person, and the frame is a prediction.
+        hip_seen = usable[legs[:, 0]]
+        anchored = self.planted & known & self.lengths_settled & (~straight | raised) & hip_seen
         self.contact_now[:] = False
         self.monitored = self.monitored_all
         if not anchored.any():

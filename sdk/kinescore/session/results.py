@@ -67,6 +67,11 @@ class TrackingQuality(BaseModel):
     missing: int = Field(description="model joint centres missing or not tracked")
     nis: float | None = Field(default=None, description="normalised innovation squared of the update")
     predicted_only: bool = Field(default=False, description="no usable joint centre: the angles are a prediction")
+    pose_held: bool = Field(
+        default=False,
+        description="no usable joint centre for longer than the prediction window (0.2 s): the angles, pelvis "
+        "position and lengths are the last measured frame's, held, not extrapolated",
+    )
 
 
 class FrameResult(BaseModel):

@@ -36,6 +36,10 @@ from kinescore.session.results import (
 
 # Without a usable joint centre for this long, tracking is reported lost (a game may pause).
 TRACKING_LOST_AFTER_S = 0.5
+# A frame without a usable joint centre gets the filter's prediction for this long; after that the frame
+# holds the last measured pose (an avatar driven by a constant-acceleration prediction flies off: the
+# pelvis 6 m down and a knee on its limit after a 2 s gap) and says so (quality.pose_held).
+PREDICTION_WINDOW_S = 0.2
 # A frame this far from the previous one, either way, is a jump of the sensor's clock, not time that
 # passed: one frame with t = 1e15 would otherwise make every later frame "not after the previous one".
 CLOCK_JUMP_S = 10.0
@@ -86,6 +90,8 @@ class Session:
         self._clock_offset = 0.0  # session time = sensor time + offset (changed by a clock jump)
         self._frame_step = DEFAULT_FRAME_STEP_S
         self._last_measured: float | None = None
+        # (t, angles_deg, pelvis_position_m, lengths_m) of the last frame with a measurement.
+        self._last_pose: tuple[float, dict[str, float], dict[str, float], dict[str, float]] | None = None
         self._tracking_lost = False
         self._reps: list[RepCompleted] = []
         self._reps_target = self.profile.exercise.reps
@@ -183,17 +189,25 @@ class Session:
         angles = dict(zip(self._coordinates, coords.tolist(), strict=True))
         derived = derived_angles(angles)
         events.extend(self._detect(self.detector.update(t, {**angles, **derived}, valid=not out.predicted_only)))
-        degrees = (coords[self._rotations] * math.degrees(1.0)).round(4).tolist()
-        angles_deg = dict(zip(self._rotation_names, degrees, strict=True))
-        angles_deg.update({name: round(math.degrees(v), 4) for name, v in derived.items()})
-        pelvis = dict(zip(self._translation_names, coords[self._translations].round(4).tolist(), strict=True))
-        lengths = out.params[n_coords:].round(5).tolist()
+        held = out.predicted_only and self._last_pose is not None and t - self._last_pose[0] > PREDICTION_WINDOW_S
+        if held:
+            assert self._last_pose is not None
+            _, angles_deg, pelvis, lengths_m = self._last_pose
+            quality.pose_held = True
+        else:
+            degrees = (coords[self._rotations] * math.degrees(1.0)).round(4).tolist()
+            angles_deg = dict(zip(self._rotation_names, degrees, strict=True))
+            angles_deg.update({name: round(math.degrees(v), 4) for name, v in derived.items()})
+            pelvis = dict(zip(self._translation_names, coords[self._translations].round(4).tolist(), strict=True))
+            lengths_m = dict(zip(self.model.length_names, out.params[n_coords:].round(5).tolist(), strict=True))
+            if not out.predicted_only:
+                self._last_pose = (t, angles_deg, pelvis, lengths_m)
         return FrameResult.model_construct(
             session_id=self.session_id,
             t=t,
-            angles_deg=angles_deg,
-            pelvis_position_m=pelvis,
-            lengths_m=dict(zip(self.model.length_names, lengths, strict=True)),
+            angles_deg=dict(angles_deg),
+            pelvis_position_m=dict(pelvis),
+            lengths_m=dict(lengths_m),
             active_constraints=list(out.active_constraints),
             quality=quality,
             events=events,
