@@ -55,7 +55,10 @@ def test_filter_writes_csv_and_mot(tmp_path, model: BodyModel, capsys) -> None:
 
 
 def test_filter_reports_a_recording_without_a_person(tmp_path, capsys) -> None:
-    blank = [Frame(k / 30, np.full((25, 3), np.nan), np.zeros(25)) for k in range(5)]
+    # One joint tracked (a recording without any is refused by the reader already, docs/formats.md).
+    positions = np.full((25, 3), np.nan)
+    positions[0] = (0.1, 0.9, 2.5)
+    blank = [Frame(k / 30, positions, np.full(25, 2)) for k in range(5)]
     recording = write_jsonl(Recording(blank), tmp_path / "empty.jsonl")
     code = main(["filter", str(recording), "--out", str(tmp_path / "a.csv")])
     assert code == 2
