@@ -27,7 +27,7 @@ from kinescore.exercise.derived import ALL_DERIVED
 from kinescore.exercise.profile import MeasurementNoise, TuningProfile
 from kinescore.filter import FilterTuning
 from kinescore.filter.noise import frequency_content, sigma2_from_frequency
-from kinescore.filter.tuning import GROUP_OF_COORDINATE
+from kinescore.filter.tuning import GROUP_OF_COORDINATE, AxisValues, AxisVariances
 from kinescore.model import BodyModel
 from kinescore.reference import Alignment, align_repetitions, r_from_alignments
 from kinescore.reference.angles import ReferenceAngles, derived_series, reference_angles, vicon_reference_centres
@@ -166,11 +166,12 @@ def measurement_noise_from_data(trials: Sequence[PairedTrial]) -> tuple[Measurem
     distribution = r_from_alignments([t.alignment for t in trials])
     var, mean = distribution.per_axis_var_m2, distribution.per_axis_mean_m
     noise = MeasurementNoise(
-        variance={"x": float(var[0]), "y": float(var[1]), "z": float(var[2])},
+        variance=AxisVariances(x=float(var[0]), y=float(var[1]), z=float(var[2])),
         per_joint={
-            j: tuple(float(v) for v in distribution.per_joint_var_m2[i]) for i, j in enumerate(MODEL_JOINT_CENTRES)
+            joint: (float(vx), float(vy), float(vz))
+            for joint, (vx, vy, vz) in zip(MODEL_JOINT_CENTRES, distribution.per_joint_var_m2, strict=True)
         },
-        bias={"x": float(mean[0]), "y": float(mean[1]), "z": float(mean[2])},
+        bias=AxisValues(x=float(mean[0]), y=float(mean[1]), z=float(mean[2])),
     )
     return noise, distribution.as_dict()
 
