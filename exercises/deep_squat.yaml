@@ -22,27 +22,29 @@ repetition:
   end: {fraction: 0.15}
   min_duration: 1.0
   refractory: 0.3
+# threshold_deg: from the spread of UI-PRMD s01's 10 correct repetitions through the CEKF: 1.2 x the
+# largest excursion, at least 4 deg (the noise floor); docs/accuracy.md has the false alarms on s02.
 compensations:
   - name: trunk_forward_lean
     description: the trunk bends forward more than the squat needs
     coordinate: lumbar_extension
     direction: negative
-    threshold_deg: 30
+    threshold_deg: 54
     penalty: 10
   - name: knee_valgus_right
     description: the right knee falls inwards
     coordinate: hip_adduction_r
     direction: positive
-    threshold_deg: 10
+    threshold_deg: 5
     penalty: 10
   - name: knee_valgus_left
     description: the left knee falls inwards
     coordinate: hip_adduction_l
     direction: positive
-    threshold_deg: 10
+    threshold_deg: 9
     penalty: 10
   - name: side_shift
     description: the trunk shifts or leans to one side
     coordinate: lumbar_bending
-    threshold_deg: 10
+    threshold_deg: 5
     penalty: 5

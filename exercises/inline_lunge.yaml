@@ -25,27 +25,29 @@ repetition:
   refractory: 0.3
   # Split stance: the knees rest slightly bent.
   rest_level_deg: 10
+# threshold_deg: from the spread of UI-PRMD s01's 10 correct repetitions through the CEKF: 1.2 x the
+# largest excursion, at least 4 deg (the noise floor); docs/accuracy.md has the false alarms on s02.
 compensations:
   - name: trunk_forward_lean
     description: the trunk bends forward
     coordinate: lumbar_extension
     direction: negative
-    threshold_deg: 15
+    threshold_deg: 35
     penalty: 10
   - name: trunk_side_lean
     description: the trunk leans to one side
     coordinate: lumbar_bending
-    threshold_deg: 10
+    threshold_deg: 23
     penalty: 10
   - name: knee_valgus_right
     description: the right knee falls inwards
     coordinate: hip_adduction_r
     direction: positive
-    threshold_deg: 10
+    threshold_deg: 33
     penalty: 5
   - name: knee_valgus_left
     description: the left knee falls inwards
     coordinate: hip_adduction_l
     direction: positive
-    threshold_deg: 10
+    threshold_deg: 68
     penalty: 5

@@ -34,32 +34,34 @@ repetition:
   # Hanging arms: about 8° of abduction in scripted sessions, 22–27° with real Kinect shoulder centres
   # (UI-PRMD m07 s01/s02): the rest level sits between, the default 20° tolerance covers both.
   rest_level_deg: 15
+# threshold_deg: from the spread of UI-PRMD s01's 10 correct repetitions through the CEKF: 1.2 x the
+# largest excursion, at least 4 deg (the noise floor); docs/accuracy.md has the false alarms on s02.
 compensations:
   - name: trunk_side_bend
     description: the trunk bends sideways to lift the arm higher
     coordinate: lumbar_bending
-    threshold_deg: 10
+    threshold_deg: 9
     penalty: 10
   - name: pelvis_tilt
     description: the pelvis tilts sideways (one hip drops)
     coordinate: pelvis_list
-    threshold_deg: 8
+    threshold_deg: 11
     penalty: 5
   - name: back_arch
     description: the lower back arches backwards
     coordinate: lumbar_extension
     direction: positive
-    threshold_deg: 10
+    threshold_deg: 6
     penalty: 5
   - name: elbow_bend_right
     description: the right elbow bends
     coordinate: elbow_flex_r
     direction: positive
-    threshold_deg: 30
+    threshold_deg: 52
     penalty: 5
   - name: elbow_bend_left
     description: the left elbow bends
     coordinate: elbow_flex_l
     direction: positive
-    threshold_deg: 30
+    threshold_deg: 8
     penalty: 5

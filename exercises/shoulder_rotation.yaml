@@ -30,21 +30,23 @@ repetition:
   refractory: 0.3
   rest_level_deg: -150  # forearm pointing up (the signal is minus its elevation)
   rest_tolerance_deg: 40
+# threshold_deg: from the spread of UI-PRMD s01's 10 correct repetitions through the CEKF: 1.2 x the
+# largest excursion, at least 4 deg (the noise floor); docs/accuracy.md has the false alarms on s02.
 compensations:
   - name: upper_arm_drop_right
     description: the right upper arm drops from shoulder height
     coordinate: shoulder_elevation_r
     direction: negative
-    threshold_deg: 20
+    threshold_deg: 26
     penalty: 5
   - name: upper_arm_drop_left
     description: the left upper arm drops from shoulder height
     coordinate: shoulder_elevation_l
     direction: negative
-    threshold_deg: 20
+    threshold_deg: 4
     penalty: 5
   - name: trunk_side_lean
     description: the trunk leans to one side
     coordinate: lumbar_bending
-    threshold_deg: 10
+    threshold_deg: 4
     penalty: 5

@@ -24,27 +24,29 @@ repetition:
   min_duration: 0.8
   refractory: 0.3
   rest_level_deg: 15    # hanging arms, as shoulder_abduction
+# threshold_deg: from the spread of UI-PRMD s01's 10 correct repetitions through the CEKF: 1.2 x the
+# largest excursion, at least 4 deg (the noise floor); docs/accuracy.md has the false alarms on s02.
 compensations:
   - name: trunk_side_lean
     description: the trunk leans to one side
     coordinate: lumbar_bending
-    threshold_deg: 10
+    threshold_deg: 4
     penalty: 10
   - name: back_arch
     description: the lower back arches backwards
     coordinate: lumbar_extension
     direction: positive
-    threshold_deg: 10
+    threshold_deg: 4
     penalty: 5
   - name: elbow_bend_right
     description: the right elbow bends
     coordinate: elbow_flex_r
     direction: positive
-    threshold_deg: 30
+    threshold_deg: 20
     penalty: 5
   - name: elbow_bend_left
     description: the left elbow bends
     coordinate: elbow_flex_l
     direction: positive
-    threshold_deg: 30
+    threshold_deg: 5
     penalty: 5

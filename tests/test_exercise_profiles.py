@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 
@@ -144,14 +145,17 @@ def test_bad_overrides_give_one_named_error(overrides, source, field, reason):
 
 def test_bad_file_names_file_line_and_field(tmp_path):
     path = tmp_path / "squat.yaml"
-    text = (exercises_dir() / "deep_squat.yaml").read_text().replace("threshold_deg: 30", "threshold_deg: -30")
+    # the first compensation's threshold made negative, whatever it is
+    text = re.sub(
+        r"threshold_deg: (\d)", r"threshold_deg: -\1", (exercises_dir() / "deep_squat.yaml").read_text(), count=1
+    )
     path.write_text(text)
     with pytest.raises(ProfileError) as caught:
         load_profile(path)
     error = caught.value
     assert error.file == str(path)
     assert error.field == "compensations.0.threshold_deg"
-    assert text.splitlines()[error.line - 1].strip() == "threshold_deg: -30"
+    assert text.splitlines()[error.line - 1].strip().startswith("threshold_deg: -")
 
     path.write_text("base: deep_squat\nset:\n  target_rom.hip_flexion_x: 90\n")
     with pytest.raises(ProfileError, match=r"squat.yaml:3: target_rom.hip_flexion_x: .*did you mean"):
