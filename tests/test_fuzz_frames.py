@@ -309,3 +309,31 @@ def test_the_service_rejects_every_bad_frame_and_keeps_the_good_session_exact(
     assert good_summary.counted == offline.counted == 2
     assert good_summary.frames == offline.frames and good_summary.errors == 0
     assert [r.score for r in good_summary.reps] == [r.score for r in offline.reps]
+
+
+def test_the_service_passes_a_clock_reset_on_and_does_not_think_it_fell_behind(
+    good_frames: list[Frame], tmp_path, caplog: pytest.LogCaptureFixture
+) -> None:
+    """A sensor restarted an hour back: the session's clock goes on, so the service is not 'behind' it."""
+    endpoint = loopback_endpoint()
+    caplog.set_level(logging.WARNING, logger="kinescore")
+    zservice = open_session(zenoh_config("peer", listen=[endpoint]))
+    service = Service(zservice, log_path=tmp_path / "sessions.jsonl")
+    try:
+        with open_session(zenoh_config("peer", connect=[endpoint])) as client:
+            events, frames_out = Inbox(client, keys.ALL_EVENTS), Inbox(client, keys.ALL_FRAMES)
+            session_id = start_session(client, sensor_id="restarted", exercise=EXERCISE).session_id
+            sensor = sensor_publisher(client, "restarted")
+            for frame in [shifted(f, 3600.0) for f in good_frames[:100]] + good_frames[100:]:
+                sensor.put(msg.encode_sensor_frame(frame))
+            deadline = time.monotonic() + 30.0
+            while len(frames_out.items) < len(good_frames) and time.monotonic() < deadline:
+                time.sleep(0.05)
+            summary = service.stop_session(session_id)
+    finally:
+        service.close()
+        zservice.close()
+    resets = [e["event"] for e in events.items if e["event"]["type"] == "clock_reset"]
+    assert len(resets) == 1 and resets[0]["jump"] < -3500.0
+    assert summary.frames == len(good_frames) and summary.errors == 0
+    assert not [r.getMessage() for r in caplog.records if "behind" in r.getMessage()]

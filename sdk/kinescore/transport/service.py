@@ -291,9 +291,9 @@ class Service:
         if result.skipped and result.error:
             self._reject(live, frame.t, result.error)
         now = time.monotonic()
-        if live.clock is None:
-            live.clock = (frame.t, now)
-        elif (now - live.clock[1]) - (frame.t - live.clock[0]) > BEHIND_WARNING_S:
+        if live.clock is None:  # the session's clock (result.t): continuous across a reset of the sensor's
+            live.clock = (result.t, now)
+        elif (now - live.clock[1]) - (result.t - live.clock[0]) > BEHIND_WARNING_S:
             if not live.behind:  # once per build-up: the service cannot keep up
                 log.warning("session %s runs %.0f s behind its sensor", live.session_id, BEHIND_WARNING_S)
             live.behind = True
