@@ -46,6 +46,13 @@ fuzz: $(TEST_STAMP)
 	KINESCORE_FUZZ=full KINESCORE_FUZZ_REPORT=$(FUZZ_REPORT) $(PY) -m pytest -q -m fuzz -p no:cacheprovider
 	$(PY) -c 'import json, sys; lines = [json.loads(l) for l in open(sys.argv[1])]; print("fuzz:", ", ".join(f"{sum(x[k] for x in lines)} {k}" for k in ("inputs", "tracebacks", "hangs")))' $(FUZZ_REPORT)
 
+# The browser client (examples/web/README.md): the router with the remote-api plugin (a cold build is
+# ~25 min, cached in ~/.cache/kinescore/rust-target) and the page (npm ci + esbuild). Not in `make test`.
+.PHONY: web
+web:
+	scripts/build_router.sh
+	scripts/build_web.sh
+
 bench: $(BENCH_STAMP)
 	$(VENV)/bin/kinescore bench speed --json
 	$(VENV)/bin/kinescore bench accuracy --json
