@@ -30,6 +30,7 @@ demo: $(STAMP)
 test: $(TEST_STAMP)
 	$(VENV)/bin/ruff check sdk tests bench examples
 	$(VENV)/bin/ruff format --check sdk tests bench examples
+	$(VENV)/bin/mypy
 	$(PY) -m pytest -q -m "not clients"
 
 # Compiled example clients (the Rust one builds zenoh from crates.io: 10-30 min cold, cached in
