@@ -25,7 +25,7 @@ from pathlib import Path
 
 import pytest
 
-from kinescore.transport import loopback_endpoint, open_session, zenoh_config
+from kinescore.transport import keys, loopback_endpoint, open_session, zenoh_config
 from kinescore.transport.client import session_summaries, stop_session
 from kinescore.transport.config import free_port
 
@@ -36,6 +36,7 @@ WEB = REPO / "examples" / "web"
 CHROMIUM = Path("/usr/bin/chromium")
 SESSION_ID = "web-1"
 REPS = 3
+CUES_SHOWN = 5  # the page keeps the newest five (view.ts)
 REPLAY_RATE_HZ = 90  # 3x the recording's 30 Hz: the test is short and the page still sees every frame
 
 
@@ -175,22 +176,27 @@ def test_the_page_shows_the_services_repetitions(
     time.sleep(0.3)  # the page's subscriptions reach the router
     steps.done("Chromium on the page, subscribed")
 
-    replay = subprocess.run(
-        [sys.executable, "-m", "kinescore", "replay", str(recording), "--sensor", "kinect"]
-        + ["--rate", str(REPLAY_RATE_HZ), "--connect", endpoint, "--mode", "client"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert replay.returncode == 0, replay.stderr
-    steps.done(f"kinescore replay at {REPLAY_RATE_HZ} Hz")
-
     with open_session(zenoh_config("client", connect=[endpoint])) as game:
+        # The service's cue events, to hold against the page's (none until the service raises cues).
+        events: list[dict] = []
+        game.declare_subscriber(
+            keys.session_key(keys.SESSION_EVENT, SESSION_ID), lambda s: events.append(json.loads(s.payload.to_bytes()))
+        )
+        replay = subprocess.run(
+            [sys.executable, "-m", "kinescore", "replay", str(recording), "--sensor", "kinect"]
+            + ["--rate", str(REPLAY_RATE_HZ), "--connect", endpoint, "--mode", "client"],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert replay.returncode == 0, replay.stderr
+        steps.done(f"kinescore replay at {REPLAY_RATE_HZ} Hz")
         # The set is complete when the service counted REPS repetitions; finish it either way.
         deadline = time.monotonic() + 10
         while session_summaries(game, SESSION_ID)[0].state != "finished" and time.monotonic() < deadline:
             time.sleep(0.1)
         summary = stop_session(game, SESSION_ID)
+        time.sleep(0.3)  # the last events reach this subscriber too
     out, err = browser.communicate(timeout=120)
     steps.done("the page shows the finished set")
     assert browser.returncode == 0, f"{out}\n{err}"
@@ -206,6 +212,11 @@ def test_the_page_shows_the_services_repetitions(
         (r.index, r.side, r.score, r.partial) for r in summary.reps
     ]
     assert shown["summary"]["counted"] == str(summary.counted)
+    cues = [e["event"] for e in events if e["event"]["type"] == "cue"]
+    newest_first = [{"code": c.get("code", ""), "text": c.get("text", c.get("code", "cue"))} for c in reversed(cues)]
+    assert shown["cues"] == newest_first[:CUES_SHOWN]
+    others = [e["event"]["type"] for e in reversed(events) if e["event"]["type"] != "cue"]
+    assert "rep_started" in others and shown["events"] == others[:CUES_SHOWN]
     assert shown["status"]["state"] == "finished" and shown["status"]["repsDone"] == str(summary.counted)
     # The progress bar followed the frames: many positions, and a squat reaches well into its target.
     assert shown["fractions_seen"] >= 20 and shown["fraction_max"] > 0.6, shown
