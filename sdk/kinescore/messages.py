@@ -5,6 +5,11 @@ session / sensor it belongs to), so that what `kinescore analyze --json` writes 
 stay the same thing. A sensor frame is exactly one line of the SDK's JSONL recording format and is
 converted by kinescore.sensors.readers.jsonl. `MESSAGES` lists every message by the name that
 `kinescore schema --out DIR` gives its JSON Schema file; docs/protocol.md shows an example of each.
+
+What clients send (`INCOMING`) is validated strictly: an unknown field is refused, so a typo is seen.
+What they read is open to additive change (docs/protocol.md's versioning rule): its models and schemas
+allow fields they do not list, and an event union has a last branch, UnknownEvent, for the event types a
+newer service adds, so that a client generated from these schemas skips them instead of failing.
 """
 
 from __future__ import annotations
@@ -14,6 +19,8 @@ from typing import Annotated, Any, Literal, TypeVar, Union, get_args
 
 import orjson
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, field_validator
+from pydantic.json_schema import GenerateJsonSchema
+from pydantic_core import core_schema
 
 from kinescore.exercise.events import RepCompleted
 from kinescore.exercise.loading import builtin_ids, load_profile
@@ -75,11 +82,58 @@ def decode_sensor_frame(payload: bytes | str, source: str = "<message>") -> Fram
 # ------------------------------------------------------------------------------------------ session out
 
 
+class FrameRejected(BaseModel):
+    """A sensor message the service could not read (malformed JSON, a missing joint, a NaN ...)."""
+
+    type: Literal["frame_rejected"] = "frame_rejected"
+    t: float | None = Field(default=None, description="the frame's time when it could be read (s)")
+    sensor_id: str
+    reason: str
+
+
+# The Session's events (a discriminated union on `type`) and the transport's own.
+_SESSION_EVENT_TYPES = get_args(get_args(SessionEvent)[0])
+_EVENT_TYPES = (*_SESSION_EVENT_TYPES, FrameRejected)
+KNOWN_EVENT_TYPES = tuple(event.model_fields["type"].default for event in _EVENT_TYPES)
+
+
+class UnknownEvent(BaseModel):
+    """An event of a type this version of the protocol does not list: one a newer service added. Every
+    event has its `type` and `t`; a client skips (or logs) the kinds it does not know rather than failing."""
+
+    model_config = ConfigDict(extra="allow")
+    type: str = Field(
+        description="the event's kind, none of the kinds listed beside this one",
+        json_schema_extra={"not": {"enum": list(KNOWN_EVENT_TYPES)}},
+    )
+    t: float | None = Field(default=None, description="stream time the event was emitted (s)")
+
+    @field_validator("type")
+    @classmethod
+    def _not_a_known_type(cls, kind: str) -> str:
+        """A known kind whose fields are wrong is an error, not an unknown event."""
+        if kind in KNOWN_EVENT_TYPES:
+            raise ValueError(f"{kind!r} is a known event type: its own fields apply")
+        return kind
+
+
+def _open_event_union(events: tuple[type[BaseModel], ...]) -> Any:
+    """The events discriminated on `type`, then UnknownEvent: every known kind is read as its own model."""
+    known = Annotated[Union[events], Field(discriminator="type")]  # type: ignore[valid-type]  # noqa: UP007
+    return Annotated[Union[known, UnknownEvent], Field(union_mode="left_to_right")]  # noqa: UP007
+
+
+# Unions built from tuples (the Session's events change without this module): no static type for mypy.
+AnyEvent = _open_event_union(_EVENT_TYPES)
+AnySessionEvent = _open_event_union(_SESSION_EVENT_TYPES)
+
+
 class FrameMessage(FrameResult, _Envelope):
     """`kinescore/session/{session_id}/frame`: one frame's angles (deg), pelvis position (m), lengths (m) and
     tracking quality."""
 
     schema_version: Schema = Field(default=FRAME_SCHEMA_VERSION, alias="schema")
+    events: list[AnySessionEvent] = Field(default_factory=list)  # type: ignore[valid-type]
 
 
 class RepMessage(RepSummary, _Envelope):
@@ -95,27 +149,11 @@ def rep_message(rep: RepCompleted, session_id: str, exercise: str) -> RepMessage
     return RepMessage.model_construct(**dict(summary), session_id=session_id, exercise=exercise)
 
 
-class FrameRejected(BaseModel):
-    """A sensor message the service could not read (malformed JSON, a missing joint, a NaN ...)."""
-
-    model_config = ConfigDict(extra="forbid")
-    type: Literal["frame_rejected"] = "frame_rejected"
-    t: float | None = Field(default=None, description="the frame's time when it could be read (s)")
-    sensor_id: str
-    reason: str
-
-
-# The Session's events (a discriminated union on `type`) and the transport's own.
-_EVENT_TYPES = (*get_args(get_args(SessionEvent)[0]), FrameRejected)
-# A union built from a tuple (the Session's events change without this module): no static type for mypy.
-AnyEvent = Annotated[Union[_EVENT_TYPES], Field(discriminator="type")]  # type: ignore[valid-type]  # noqa: UP007
-
-
 class EventMessage(_Envelope):
     """`kinescore/session/{session_id}/event`: any event other than a repetition's completion."""
 
     session_id: str
-    event: AnyEvent
+    event: AnyEvent  # type: ignore[valid-type]
 
 
 class StatusMessage(SessionStatus, _Envelope):
@@ -324,6 +362,48 @@ MESSAGES: dict[str, type[BaseModel]] = {
 }
 
 
+# What clients send, validated strictly (unknown fields refused); every other message is what they read.
+INCOMING = frozenset({"sensor_frame", "start_request", "stop_request"})
+JSON_SCHEMA_DIALECT = "https://json-schema.org/draft/2020-12/schema"
+
+
+def schema_id(name: str) -> str:
+    """The `$id` of a message's schema: a URN, since it names the layout and is not a place to fetch it from
+    (the schemas are `kinescore schema`'s output, not hosted). It changes exactly when the message's
+    `schema` version does, so that a generator's cache or a registry never mixes two layouts."""
+    return f"urn:kinescore:message:{name}:v{message_version(name)}"
+
+
+def message_version(name: str) -> int:
+    """The layout version a message carries in its `schema` field (the protocol's for those without one)."""
+    field = MESSAGES[name].model_fields.get("schema_version")
+    return field.default if field is not None else SCHEMA_VERSION
+
+
+class _WireJsonSchema(GenerateJsonSchema):
+    """The JSON Schema of a message as it is sent: a field with one possible value (an event's `type`, the
+    discriminator) is always in the JSON, so it is required — generators then keep the kinds apart."""
+
+    def field_is_required(
+        self,
+        field: core_schema.ModelField | core_schema.DataclassField | core_schema.TypedDictField,
+        total: bool,
+    ) -> bool:
+        inner = field["schema"]
+        constant = (
+            inner["type"] == "default"
+            and inner["schema"]["type"] == "literal"
+            and len(inner["schema"]["expected"]) == 1
+        )
+        return super().field_is_required(field, total) or (self.mode == "serialization" and constant)
+
+
 def json_schemas() -> dict[str, dict[str, Any]]:
-    """name -> JSON Schema (draft 2020-12) of every message, for code generators (quicktype, NJsonSchema ...)."""
-    return {name: model.model_json_schema(by_alias=True, mode="serialization") for name, model in MESSAGES.items()}
+    """name -> JSON Schema (draft 2020-12, with `$id`) of every message, for code generators (quicktype,
+    datamodel-code-generator, NJsonSchema ...): what the service accepts for INCOMING, what it sends else."""
+    schemas = {}
+    for name, model in MESSAGES.items():
+        mode: Literal["validation", "serialization"] = "validation" if name in INCOMING else "serialization"
+        schema = model.model_json_schema(by_alias=True, mode=mode, schema_generator=_WireJsonSchema)
+        schemas[name] = {"$schema": JSON_SCHEMA_DIALECT, "$id": schema_id(name), **schema}
+    return schemas

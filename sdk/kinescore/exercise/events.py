@@ -9,14 +9,15 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter
+from pydantic import BaseModel, Field, TypeAdapter
 
 Side = Literal["left", "right", "both"]
 SidesMode = Literal["both", "alternating", "left", "right"]
 
 
 class _Event(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    # Open to fields it does not list (as clients read it, docs/protocol.md); mypy's pydantic plugin
+    # (init_forbid_extra) still refuses a misspelt keyword where the service builds one.
     t: float = Field(description="stream time the event was emitted (s)")
 
 

@@ -17,7 +17,7 @@ SUMMARY_SCHEMA = 1
 
 
 class _SessionEvent(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    # Open to fields it does not list, as the exercise step's events (kinescore.exercise.events._Event).
     t: float = Field(description="stream time the event was emitted (s)")
 
 
