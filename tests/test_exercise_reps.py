@@ -335,6 +335,38 @@ def test_return_of_one_side_is_not_a_start_of_the_other():
     assert [(r.side, r.partial) for r in events if isinstance(r, RepCompleted)] == [("right", False)] * 4
 
 
+def test_first_side_lunge_without_rest_counts_though_the_pelvis_travels():
+    """No rest before the first repetition: a side lunge takes the pelvis 30 cm sideways and back, which is
+    not walking in (the first repetition is believed once the pelvis is back where it started)."""
+
+    def lunge(side, level):
+        # knee difference rises by `level`; the pelvis goes out 0.3 m and back (script() reads degrees)
+        return {"knee_angle_r": level, "pelvis_tz": math.degrees(0.3) * level / 100.0}
+
+    plan = [("rep", 2.5, "right", 100.0)] * 3 + [("rest", 1.0)]
+    t, samples, truth = script(plan, lunge, noise=1.0, seed=4)
+    start = int(1.25 * RATE)  # at the peak of the first: only the next two are whole
+    detector = RepetitionDetector(load_profile("side_lunge"))
+    events = [e for ti, s in zip(t[start:], samples[start:], strict=True) for e in detector.update(float(ti), s)]
+    events += detector.finish(float(t[-1]))
+    reps = [e for e in events if isinstance(e, RepCompleted)]
+    assert [(r.side, r.partial) for r in reps] == [("right", False)] * 2
+    assert reps[0].t_start == pytest.approx(truth[1].t_start, abs=0.3)
+    started = [e for e in events if isinstance(e, RepStarted)]
+    assert [e.index for e in started] == [r.index for r in reps]  # the first one announced at its end
+
+    # Walking away during a movement (the pelvis does not come back): not a repetition.
+    def walk_off(side, level):
+        return {"knee_angle_r": level, "pelvis_tz": math.degrees(0.3) * np.minimum(level, 50.0) / 50.0}
+
+    t, samples, _ = script([("rep", 2.5, "right", 100.0)] * 2 + [("rest", 1.0)], walk_off, noise=1.0, seed=4)
+    shifted = [{**sample, "pelvis_tz": sample["pelvis_tz"] + 0.01 * i} for i, sample in enumerate(samples)]
+    detector = RepetitionDetector(load_profile("side_lunge"))
+    events = [e for ti, s in zip(t[start:], shifted[start:], strict=True) for e in detector.update(float(ti), s)]
+    events += detector.finish(float(t[-1]))
+    assert [e for e in events if isinstance(e, RepCompleted)] == []
+
+
 def test_arm_raise_front_or_side_with_hold():
     def pose(side, level):
         # Odd seconds of the script raise the arms in front, the others to the side.

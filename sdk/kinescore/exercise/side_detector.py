@@ -53,6 +53,14 @@ class Rep:
     provisional: bool = False  # begun from a floor, no rest seen: believed only once it is whole
 
 
+def rep_is_a_fidget(detector: SideDetector) -> bool:
+    """A first repetition begun without rest that has not reached the partial level: once the person is
+    still for rest_time it is over (a step of someone walking in, from a floor behind the rest)."""
+    rep = detector.rep
+    assert rep is not None and detector.baseline is not None
+    return rep.provisional and rep.peak < detector.baseline + detector.partial_level
+
+
 class SideDetector:
     """One side's signal: rest learning, start/end hysteresis, holds. Degrees, in its orientation."""
 
@@ -180,6 +188,8 @@ class SideDetector:
             self._at_rest(k, t, s, still)
         elif not self.settling:
             level = self._back_at_rest(t)
+            if still is not None and rep_is_a_fidget(self):
+                level = still  # (close() below forgets it: the still stretch is learned as rest next)
             if level is not None:
                 self.close(self.owner.index_at(t - RETURN_STILL_TIME))
                 if self.baseline is not None:  # (a first repetition that was not one has left it unknown)
@@ -237,8 +247,9 @@ class SideDetector:
         """Not seen still at rest yet: a clear rise from the lowest level of the last seconds starts the first
         repetition, that level taken for rest (a person who starts moving at once, or never stands still
         between repetitions). A stream opening mid-movement falls first, and its floor follows it down, so
-        the movement it opens on is not counted; a floor far from the usual rest is not believed, nor one
-        the person walked away from (at the start, and again when the repetition ends)."""
+        the movement it opens on is not counted; a floor far from the usual rest is not believed, nor a
+        repetition the person ended elsewhere (walking in; close() judges it): a side lunge moves the pelvis
+        too, and comes back."""
         floor = self.floor
         while floor and floor[0][0] < t - MAX_WALKBACK:
             floor.popleft()
@@ -252,7 +263,6 @@ class SideDetector:
             and t >= self.refractory_until
             and not self._peer_active()
             and self._peer_at_rest()
-            and self.owner.pelvis_travel(floor[0][0], t) <= OPENING_MAX_TRAVEL  # not walking in
         ):
             self.baseline = lowest
             self._begin(k, t, s)

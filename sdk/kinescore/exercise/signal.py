@@ -1,7 +1,7 @@
 """The repetition signal: a profile's `SignalSpec` evaluated on joint angles.
 
 Works on one sample (floats) or on whole series (numpy arrays) with the same code, in the units of the
-input (radians when fed the filter's angles).
+input (the detector feeds it degrees; kinescore.bench feeds it the model's radians).
 """
 
 from __future__ import annotations
