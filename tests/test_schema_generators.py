@@ -371,7 +371,7 @@ def test_csharp_types_from_quicktype(schema_dir: Path, wire_messages, tmp_path: 
     _quicktype(schema_dir, tmp_path / "Messages.cs", *options, "--no-dateonly-timeonly-converters")
     generated = time.perf_counter()
     (tmp_path / "Runner.cs").write_text(CS_RUNNER, encoding="utf-8")
-    mcs = ["mcs", "-nologo", "-warn:0", f"-r:{NEWTONSOFT}", "-r:System.Runtime.Serialization", "-out:runner.exe"]
+    mcs = ["mcs", "-nologo", "-warn:0", f"-r:{NEWTONSOFT}", "-out:runner.exe"]
     subprocess.run([*mcs, "Messages.cs", "Runner.cs"], cwd=tmp_path, check=True)
     compiled = time.perf_counter()
     _inputs(wire_messages, tmp_path / "messages.tsv")

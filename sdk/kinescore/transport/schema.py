@@ -1,7 +1,8 @@
 """`kinescore schema --out DIR`: one JSON Schema file per wire message, for generating client types.
 
-Feed the files to a code generator (quicktype, NJsonSchema for Unity/C#, ...); docs/protocol.md says
-which key carries which message.
+Feed the files to a code generator (quicktype, datamodel-code-generator, NJsonSchema for Unity/C#, ...);
+docs/protocol.md says which key carries which message, and under "Generating client types" the commands
+and what the schemas promise (kinescore.messages.json_schemas: open outgoing messages, UnknownEvent).
 """
 
 from __future__ import annotations
