@@ -2,7 +2,7 @@
 
 Calibrated on real Kinect/Vicon pairs (UI-PRMD subject 1, `kinescore.reference.kinect_error`; the
 tables are in kinect_uiprmd_s01.json beside this file, written by
-`python -m kinescore.reference.kinect_error UI-PRMD --subject 1 --out ...`). Per model joint centre,
+`python -m kinescore.reference.kinect_preset UI-PRMD --subject 1 --out ...`). Per model joint centre,
 in the model frame (X forward, Y up, Z right):
 
     error(t) = offset [per session] + bias(pose(t)) + AR(1) jitter(t)
