@@ -41,7 +41,15 @@ def _heavy_modules_after(code: str) -> list[str]:
 
 @pytest.mark.parametrize(
     "argv",
-    [["--help"], [], ["bench", "--help"], ["bench", "real", "--help"], ["evaluate", "--help"], ["tune", "--help"]],
+    [
+        ["--help"],
+        [],
+        ["bench", "--help"],
+        ["bench", "real", "--help"],
+        ["evaluate", "--help"],
+        ["tune", "--help"],
+        ["analyze", "--help"],
+    ],
 )
 def test_help_imports_no_heavy_library(argv: list[str]) -> None:
     code = (
