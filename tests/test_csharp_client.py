@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from kinescore.transport import keys, open_session, zenoh_config
-from kinescore.transport.client import stop_session
+from kinescore.transport.client import query_json, session_summaries, stop_session
 from kinescore.transport.sensor import publish_frames, scripted_frames, sensor_publisher
 from test_transport_serve import Serve
 
@@ -123,22 +123,35 @@ def test_csharp_client_prints_a_line_per_repetition_and_reads_past_newer_message
     finally:
         sys.path.pop(0)
     command, build_s = csharp_example()
-    serve = Serve(
-        tmp_path, "--sensor", "kinect", "--exercise", "deep_squat", "--session-id", "sess-1", "--set", "reps=2"
-    )
+    serve = Serve(tmp_path)  # no session yet: the C# client starts it
     process = None
     try:
+        # The control queries from C#: the exercises on offer, and a start the service refuses.
+        offered = subprocess.run([*command, "--connect", serve.endpoint, "--profiles"], capture_output=True, text=True)
+        with open_session(zenoh_config("peer", connect=[serve.endpoint])) as game:
+            ((_, profiles),) = query_json(game, keys.PROFILES)
+        assert offered.returncode == 0, offered.stderr
+        assert offered.stdout.splitlines() == [f"{p['id']}  {p['name']}" for p in profiles["profiles"]]
+        refused = subprocess.run(
+            [*command, "--connect", serve.endpoint, "--start", "kinect/squat"], capture_output=True
+        )
+        assert refused.returncode == 1 and b"refused: unknown_exercise: unknown exercise 'squat'" in refused.stderr
+
         started = time.monotonic()
         process, listening, reader, errors = start_collecting(
             [*command, "--connect", serve.endpoint, "--sessions", "1"]
+            + ["--start", "kinect/deep_squat", "--set", "reps=2", "--session-id", "sess-1"]
         )
         assert listening.wait(20), "the C# client did not start"
-        time.sleep(0.3)  # its subscriptions reach the service
         future_keys = {
             kind: key.format(session_id=FUTURE)
             for kind, key in (("rep", keys.SESSION_REP), ("status", keys.SESSION_STATUS), ("event", keys.SESSION_EVENT))
         }
         with open_session(zenoh_config("peer", connect=[serve.endpoint])) as game:
+            deadline = time.monotonic() + 20
+            while not session_summaries(game, "sess-1") and time.monotonic() < deadline:
+                time.sleep(0.05)  # until the client's start request has been served
+            assert session_summaries(game, "sess-1"), errors
             game.put(future_keys["rep"], json.dumps(FUTURE_REP))
             game.put(future_keys["status"], json.dumps(FUTURE_STATUS))
             for event in FUTURE_EVENTS:
@@ -163,6 +176,7 @@ def test_csharp_client_prints_a_line_per_repetition_and_reads_past_newer_message
     expected = [rep_line({**r.model_dump(), "session_id": "sess-1"}) for r in summary.reps]
     assert summary.state == "finished" and len(expected) >= 1
     assert [line for line in lines if line.startswith("sess-1  rep ")] == expected
+    assert "started sess-1" in lines and "sess-1  waiting  0/2 reps" in lines  # it subscribed before it started
     assert f"sess-1  finished  {summary.counted}/2 reps" in lines
     # The newer messages: read as the Python client reads them, extra fields ignored ...
     assert sorted(line for line in lines if line.startswith(FUTURE)) == sorted(

@@ -4,8 +4,11 @@
 // its handlers on the client's receiving thread; a game calls client.Poll() once per frame instead.
 //
 //     mono kinescore-example.exe --connect tcp/127.0.0.1:7447 [--mode client|peer] [--sessions N]
+//         [--start SENSOR/EXERCISE [--set reps=5]... [--session-id ID]] [--profiles]
 //
 // `--sessions N` exits after N sessions have finished (the test uses it); otherwise Ctrl-C ends it.
+// `--start` asks the service for a session (kinescore/control/start) once listening; `--profiles`
+// prints the exercises on offer and exits.
 
 using System;
 using System.Collections.Generic;
@@ -19,18 +22,29 @@ static class Program
 {
     static readonly object Output = new object();
 
+    const string UsageText =
+        "usage: kinescore-example [--connect ENDPOINT]... [--mode client|peer] [--sessions N]\n"
+        + "                         [--start SENSOR/EXERCISE [--set FIELD=VALUE]... [--session-id ID]] [--profiles]";
+
     static int Main(string[] args)
     {
         var connect = new List<string>();
-        string mode = "client";
+        string mode = "client", start = null, sessionId = null;
+        var set = new Dictionary<string, object>();
         int? sessions = null;
+        bool profiles = false;
         for (int i = 0; i < args.Length; i++)
         {
             string flag = args[i];
             if (flag == "-h" || flag == "--help")
             {
-                Console.WriteLine("usage: kinescore-example [--connect ENDPOINT]... [--mode client|peer] [--sessions N]");
+                Console.WriteLine(UsageText);
                 return 0;
+            }
+            if (flag == "--profiles")
+            {
+                profiles = true;
+                continue;
             }
             if (i + 1 >= args.Length) return Usage(flag + " needs a value");
             string value = args[++i];
@@ -38,7 +52,11 @@ static class Program
             if (flag == "--connect") connect.Add(value);
             else if (flag == "--mode") mode = value;
             else if (flag == "--sessions" && int.TryParse(value, NumberStyles.None, CultureInfo.InvariantCulture, out n)) sessions = n;
-            else return Usage(flag == "--sessions" ? "--sessions needs a whole number, not " + value : "unknown argument " + flag);
+            else if (flag == "--start" && value.IndexOf('/') > 0) start = value;
+            else if (flag == "--session-id") sessionId = value;
+            else if (flag == "--set" && value.IndexOf('=') > 0) set[value.Substring(0, value.IndexOf('='))] = SetValue(value.Substring(value.IndexOf('=') + 1));
+            else if (flag == "--sessions" || flag == "--start" || flag == "--set") return Usage(flag + ": cannot read " + value);
+            else return Usage("unknown argument " + flag);
         }
         if (connect.Count == 0) connect.Add(KinescoreClient.DefaultEndpoint);
 
@@ -58,6 +76,8 @@ static class Program
         using (zenoh)
         using (var client = new KinescoreClient(zenoh))
         {
+            if (profiles)
+                return Guarded(() => { foreach (Profile profile in client.Profiles()) Print(profile.Id + "  " + profile.Name); });
             client.RepReceived += rep => Print(RepLine(rep));
             client.StatusReceived += status =>
             {
@@ -79,12 +99,47 @@ static class Program
             client.Listen();
             zenoh.StartReceiving();  // the handlers above run on its thread, one message at a time, in order
             Console.Error.WriteLine("kinescore-example: listening on " + string.Join(", ", connect.ToArray()));
+            if (start != null)
+            {
+                string[] parts = start.Split(new[] { '/' }, 2);
+                int code = Guarded(() => Print("started " + client.StartSession(parts[0], parts[1], set, sessionId).SessionId));
+                if (code != 0) return code;
+            }
             Console.CancelKeyPress += (sender, e) => { e.Cancel = true; done.Set(); };
             // Messages come in the order they arrived, so a session's last rep is printed before its
             // "finished" status ends the wait.
             done.WaitOne();
         }
         return 0;
+    }
+
+    /// <summary>Runs a control call: 0, or 1 after printing why the service refused it (or did not answer).</summary>
+    static int Guarded(Action call)
+    {
+        try
+        {
+            call();
+            return 0;
+        }
+        catch (KinescoreException e)
+        {
+            Console.Error.WriteLine("kinescore-example: refused: " + e.Code + ": " + e.Message);
+            return 1;
+        }
+    }
+
+    /// <summary>A --set value: a JSON number, true, false or null as such, anything else as text.</summary>
+    static object SetValue(string text)
+    {
+        try
+        {
+            object value = Json.Parse(text);
+            if (!(value is string) && !(value is List<object>) && !(value is IDictionary<string, object>)) return value;
+        }
+        catch (FormatException)
+        {
+        }
+        return text;
     }
 
     static int Usage(string problem)
