@@ -211,6 +211,7 @@ def test_the_page_shows_the_services_repetitions(
     assert [(r["index"], r["side"], r["score"], r["partial"]) for r in shown["reps"]] == [
         (r.index, r.side, r.score, r.partial) for r in summary.reps
     ]
+    assert all(row["source"] == "live" for row in shown["reps"]), "a repetition came only with the summary"
     assert shown["summary"]["counted"] == str(summary.counted)
     cues = [e["event"] for e in events if e["event"]["type"] == "cue"]
     newest_first = [{"code": c.get("code", ""), "text": c.get("text", c.get("code", "cue"))} for c in reversed(cues)]

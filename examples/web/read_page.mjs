@@ -77,6 +77,7 @@ try {
       side: row.dataset.side,
       score: row.dataset.score === "" ? null : Number(row.dataset.score),
       partial: row.dataset.partial === "true",
+      source: row.dataset.source,
       text: [...row.cells].map((cell) => cell.textContent).join(" | "),
     })),
     status: { ...document.getElementById("status").dataset, text: document.getElementById("status").textContent },

@@ -116,10 +116,12 @@ export class SessionView {
     this.barLabel.dataset.fraction = progress.fraction.toFixed(3);
   }
 
-  showRep(rep: RepMessage): void {
+  /** A repetition's row; `source` says whether it came live (a rep message) or from the summary. */
+  showRep(rep: RepMessage, source: "live" | "summary" = "live"): void {
     this.reps.set(rep.index, rep);
     const row = document.createElement("tr");
     Object.assign(row.dataset, {
+      source,
       index: String(rep.index),
       side: rep.side,
       score: rep.score === null ? "" : String(rep.score),
@@ -170,9 +172,19 @@ export class SessionView {
     if (summary.state !== "finished") return;
     for (const rep of summary.reps) {
       if (!this.reps.has(rep.index)) {
-        this.showRep({ ...rep, session_id: summary.session_id, exercise: summary.exercise });
+        this.showRep({ ...rep, session_id: summary.session_id, exercise: summary.exercise }, "summary");
       }
     }
+    // The summary is the last word on the set, also when its final status went missing.
+    this.showStatus({
+      session_id: summary.session_id,
+      exercise: summary.exercise,
+      state: "finished",
+      reps_done: summary.counted,
+      reps_target: summary.reps_target,
+      score: summary.score_mean,
+      t: null,
+    });
     const mean = summary.score_mean === null ? "–" : summary.score_mean.toFixed(1);
     this.summary.textContent =
       `Set finished: ${summary.counted}/${summary.reps_target} counted, ${summary.partial} partial, mean score ${mean}`;
