@@ -189,7 +189,15 @@ namespace Kinescore
                     while (at < text.Length && text[at] >= '0' && text[at] <= '9') at++;
                     if (at == exponent) throw Error("digits expected in the exponent");
                 }
-                return double.Parse(text.Substring(start, at - start), NumberStyles.Float, CultureInfo.InvariantCulture);
+                string number = text.Substring(start, at - start);
+                double value;
+                // Mono and .NET Framework refuse a number beyond the double range (newer .NET gives infinity).
+                if (!double.TryParse(number, NumberStyles.Float, CultureInfo.InvariantCulture, out value) || double.IsInfinity(value))
+                {
+                    at = start;
+                    throw Error("number " + number + " is beyond the range of a double");
+                }
+                return value;
             }
         }
 
