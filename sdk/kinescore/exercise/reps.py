@@ -20,7 +20,7 @@ therapist's version):
   profile's rest tolerance, and the pelvis does not travel more than `OPENING_MAX_TRAVEL` horizontally.
 - No rest first: a clear rise from the lowest level of the last seconds starts a first repetition, that
   level taken for rest. It is believed (and announced) only once it is whole: it reached the partial
-  level and the person ended it where they began it (pelvis within `OPENING_MAX_TRAVEL`: walking in
+  level and the person ended it where they began it (pelvis within `FIRST_REP_MAX_DISPLACEMENT`: walking in
   does not come back; a side lunge does).
 - A repetition starts when the signal rises above baseline + start level (after the refractory time) and
   ends when it falls back below baseline + end level (hysteresis). Its true start is found by walking back

@@ -32,6 +32,10 @@ OPENING_REST_TIME = 0.2  # s of stillness at the very start of a stream that cou
 OPENING_MAX_TRAVEL = 0.1  # m of horizontal pelvis travel allowed over that opening (walking covers more)
 RETURN_STILL_TIME = 0.3  # s still near rest, mid-repetition, that end it (see _back_at_rest)
 FIRST_MOVEMENT_TOLERANCE_FACTOR = 2.0  # a first movement's floor may be this many rest tolerances off rest
+# m between where a first repetition without rest began and ended (horizontal pelvis): walking in covers a
+# step or more (0.5 m+); a squat's or a lunge's pelvis comes back, within what the filter's pelvis drifts
+# just after it starts (0.105 m measured on UI-PRMD m01 s01 opening at the bottom of a squat).
+FIRST_REP_MAX_DISPLACEMENT = 0.25
 
 
 @dataclass
@@ -348,7 +352,7 @@ class SideDetector:
         if rep.provisional and (
             interrupted
             or rep.peak < self.baseline + self.partial_level
-            or owner.pelvis_displacement(rep.start, end) > OPENING_MAX_TRAVEL
+            or owner.pelvis_displacement(rep.start, end) > FIRST_REP_MAX_DISPLACEMENT
         ):
             # No rest was seen and the movement did not reach the target, or the person ended it elsewhere
             # (walking in): a drift, a fidget or steps, not a repetition; its floor was not rest either.
