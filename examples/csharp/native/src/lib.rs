@@ -10,6 +10,11 @@
 //! breaks there: Mono waits for such threads at exit, IL2CPP needs each of them attached. Callbacks
 //! run on the calling thread, during the call, and get the key and the payload as (pointer, length)
 //! pairs valid only during that call. include/kinescore_native.h declares the same functions.
+//!
+//! Safety, for every `unsafe extern "C"` function: handles are those this library returned and not yet
+//! closed, strings are NUL-terminated, (pointer, length) pairs and out pointers are valid — the C
+//! header's contract, which Rust cannot check.
+#![allow(clippy::missing_safety_doc)] // the contract above holds for all of them
 
 use std::cell::RefCell;
 use std::ffi::{c_char, c_void, CStr};
@@ -76,7 +81,9 @@ fn guarded(body: impl FnOnce() -> Result<i32, String>) -> i32 {
     let message = match catch_unwind(AssertUnwindSafe(body)) {
         Ok(Ok(value)) => return value,
         Ok(Err(message)) => message,
-        Err(_) => "kinescore_native: internal error (a panic in Zenoh or in this library)".to_string(),
+        Err(_) => {
+            "kinescore_native: internal error (a panic in Zenoh or in this library)".to_string()
+        }
     };
     LAST_ERROR.with(|last| *last.borrow_mut() = message);
     -1
@@ -86,7 +93,9 @@ unsafe fn text<'a>(ptr: *const c_char, what: &str) -> Result<&'a str, String> {
     if ptr.is_null() {
         return Err(format!("{what} is null"));
     }
-    CStr::from_ptr(ptr).to_str().map_err(|e| format!("{what} is not UTF-8: {e}"))
+    CStr::from_ptr(ptr)
+        .to_str()
+        .map_err(|e| format!("{what} is not UTF-8: {e}"))
 }
 
 unsafe fn bytes<'a>(ptr: *const u8, len: usize) -> &'a [u8] {
@@ -98,7 +107,9 @@ unsafe fn bytes<'a>(ptr: *const u8, len: usize) -> &'a [u8] {
 }
 
 unsafe fn session<'a>(handle: *const KsnSession) -> Result<&'a KsnSession, String> {
-    handle.as_ref().ok_or_else(|| "the session handle is null (closed?)".to_string())
+    handle
+        .as_ref()
+        .ok_or_else(|| "the session handle is null (closed?)".to_string())
 }
 
 #[no_mangle]
@@ -131,7 +142,9 @@ pub unsafe extern "C" fn ksn_open(config_json5: *const c_char, out: *mut *mut Ks
         }
         let config = zenoh::Config::from_json5(text(config_json5, "the configuration")?)
             .map_err(|e| format!("bad Zenoh configuration: {e}"))?;
-        let opened = zenoh::open(config).wait().map_err(|e| format!("cannot open a Zenoh session: {e}"))?;
+        let opened = zenoh::open(config)
+            .wait()
+            .map_err(|e| format!("cannot open a Zenoh session: {e}"))?;
         let (sender, queue) = sync_channel(KSN_QUEUE_CAPACITY);
         *out = Box::into_raw(Box::new(KsnSession {
             session: opened,
@@ -152,7 +165,11 @@ pub unsafe extern "C" fn ksn_close(handle: *mut KsnSession) -> i32 {
             return Ok(0);
         }
         let owned = Box::from_raw(handle);
-        owned.session.close().wait().map_err(|e| format!("closing the Zenoh session: {e}"))?;
+        owned
+            .session
+            .close()
+            .wait()
+            .map_err(|e| format!("closing the Zenoh session: {e}"))?;
         Ok(0)
     })
 }
@@ -208,7 +225,10 @@ pub unsafe extern "C" fn ksn_drain(
     context: *mut c_void,
 ) -> i32 {
     guarded(|| {
-        let queue = session(handle)?.queue.lock().map_err(|_| "the queue's lock is poisoned".to_string())?;
+        let queue = session(handle)?
+            .queue
+            .lock()
+            .map_err(|_| "the queue's lock is poisoned".to_string())?;
         let mut next = if timeout_ms == 0 {
             queue.try_recv().ok()
         } else {
@@ -216,7 +236,14 @@ pub unsafe extern "C" fn ksn_drain(
         };
         let mut count = 0;
         while let Some(value) = next {
-            callback(context, value.tag, value.key.as_ptr(), value.key.len(), value.payload.as_ptr(), value.payload.len());
+            callback(
+                context,
+                value.tag,
+                value.key.as_ptr(),
+                value.key.len(),
+                value.payload.as_ptr(),
+                value.payload.len(),
+            );
             count += 1;
             if count >= max_values.min(i32::MAX as u32) as i32 {
                 break;
@@ -230,7 +257,9 @@ pub unsafe extern "C" fn ksn_drain(
 /// How many values the session's queue has dropped because it was full (not drained).
 #[no_mangle]
 pub unsafe extern "C" fn ksn_dropped(handle: *const KsnSession) -> u64 {
-    handle.as_ref().map_or(0, |s| s.dropped.load(Ordering::Relaxed))
+    handle
+        .as_ref()
+        .map_or(0, |s| s.dropped.load(Ordering::Relaxed))
 }
 
 /// Undeclares the subscriber and frees the handle. Values it filed before may still be in the queue
@@ -242,7 +271,11 @@ pub unsafe extern "C" fn ksn_unsubscribe(handle: *mut KsnSubscriber) -> i32 {
             return Ok(0);
         }
         let owned = Box::from_raw(handle);
-        owned.0.undeclare().wait().map_err(|e| format!("undeclaring the subscriber: {e}"))?;
+        owned
+            .0
+            .undeclare()
+            .wait()
+            .map_err(|e| format!("undeclaring the subscriber: {e}"))?;
         Ok(0)
     })
 }
@@ -283,22 +316,43 @@ pub unsafe extern "C" fn ksn_get(
     guarded(|| {
         let selector = text(selector, "the selector")?;
         let body = bytes(payload, payload_len);
-        let mut query = session(handle)?.session.get(selector).timeout(Duration::from_millis(timeout_ms));
+        let mut query = session(handle)?
+            .session
+            .get(selector)
+            .timeout(Duration::from_millis(timeout_ms));
         if !body.is_empty() {
-            query = query.payload(body.to_vec()).encoding(Encoding::APPLICATION_JSON);
+            query = query
+                .payload(body.to_vec())
+                .encoding(Encoding::APPLICATION_JSON);
         }
-        let replies = query.wait().map_err(|e| format!("cannot query {selector:?}: {e}"))?;
+        let replies = query
+            .wait()
+            .map_err(|e| format!("cannot query {selector:?}: {e}"))?;
         let mut count = 0;
         while let Ok(reply) = replies.recv() {
             match reply.result() {
                 Ok(sample) => {
                     let key = sample.key_expr().as_str();
                     let payload = sample.payload().to_bytes();
-                    callback(context, 1, key.as_ptr(), key.len(), payload.as_ptr(), payload.len());
+                    callback(
+                        context,
+                        1,
+                        key.as_ptr(),
+                        key.len(),
+                        payload.as_ptr(),
+                        payload.len(),
+                    );
                 }
                 Err(error) => {
                     let payload = error.payload().to_bytes();
-                    callback(context, 0, std::ptr::null(), 0, payload.as_ptr(), payload.len());
+                    callback(
+                        context,
+                        0,
+                        std::ptr::null(),
+                        0,
+                        payload.as_ptr(),
+                        payload.len(),
+                    );
                 }
             }
             count += 1;
