@@ -22,11 +22,11 @@ from kinescore.transport import keys, open_session, zenoh_config
 from kinescore.transport.client import query_json, session_summaries, stop_session
 from kinescore.transport.sensor import publish_frames, scripted_frames, sensor_publisher
 from test_transport_serve import Serve
+from test_web_client import build
 
 pytestmark = pytest.mark.clients
 
 REPO = Path(__file__).resolve().parent.parent
-BUILD = REPO / "scripts" / "build_csharp.sh"
 OUT = Path(os.environ.get("KINESCORE_CSHARP_OUT", Path.home() / ".cache" / "kinescore" / "csharp"))
 
 # Messages of a later protocol, on a session of their own: docs/protocol.md lets fields and event
@@ -70,23 +70,14 @@ FUTURE_EVENTS = [
 ]
 
 
-def csharp_example() -> tuple[list[str], float]:
+def csharp_example(capsys: pytest.CaptureFixture[str]) -> tuple[list[str], float]:
     """The command running the console example, and how long the (cached) build took."""
     for tool, package in (("cargo", "Rust (rustup)"), ("mcs", "mono-mcs"), ("mono", "mono-runtime")):
         if shutil.which(tool) is None:
             pytest.skip(f"{tool} is not installed ({package}): the C# example client cannot be built")
     started = time.monotonic()
-    build = subprocess.run(
-        ["bash", str(BUILD)],
-        env={**os.environ, "KINESCORE_CSHARP_OUT": str(OUT)},
-        capture_output=True,
-        text=True,
-        timeout=2400,
-    )
+    example = build("build_csharp.sh", capsys)  # its progress on the terminal: a cold zenoh build is long
     took = time.monotonic() - started
-    assert build.returncode == 0, build.stderr[-3000:]
-    assert "build_csharp: [4/4]" in build.stderr  # the progress lines
-    example = Path(build.stdout.strip().splitlines()[-1])
     assert example == OUT / "kinescore-example.exe" and example.is_file()
     for laid_out in (
         "package.json",
@@ -116,13 +107,15 @@ def start_collecting(command: list[str]) -> tuple[subprocess.Popen, threading.Ev
     return process, listening, reader, errors
 
 
-def test_csharp_client_prints_a_line_per_repetition_and_reads_past_newer_messages(tmp_path: Path) -> None:
+def test_csharp_client_prints_a_line_per_repetition_and_reads_past_newer_messages(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     sys.path.insert(0, str(REPO / "examples"))
     try:
         from game_client import rep_line, status_line
     finally:
         sys.path.pop(0)
-    command, build_s = csharp_example()
+    command, build_s = csharp_example(capsys)
     serve = Serve(tmp_path)  # no session yet: the C# client starts it
     process = None
     try:
