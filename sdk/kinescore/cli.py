@@ -37,6 +37,10 @@ COMMANDS: dict[str, Command] = {
     "report": Command("kinescore.session.cli", "a self-contained HTML report for the therapist"),
     "progress": Command("kinescore.session.cli", "a therapist's page of scores and ROM over several sessions"),
     "serve": Command("kinescore.transport.serve", "run the live scoring service on Zenoh"),
+    "certs": Command(
+        "kinescore.transport.certs",
+        "a test CA, certificates and Zenoh configs (mTLS + ACL) for `kinescore serve --secure`",
+    ),
     "replay": Command("kinescore.transport.replay", "publish a recording as a live sensor on Zenoh"),
     "schema": Command("kinescore.transport.schema", "write a JSON Schema per Zenoh message"),
     "tune": Command("kinescore.tuning.cli", "tune the filter's process noise Q for one exercise (eq. 8)"),

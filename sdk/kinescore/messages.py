@@ -268,7 +268,18 @@ class StopRequest(BaseModel):
     session_id: str
 
 
-ErrorCode = Literal["bad_request", "unknown_exercise", "bad_profile", "session_exists", "unknown_session", "internal"]
+# forbidden: the client's role or bindings do not allow it (a secure deployment); limit_reached: too many
+# sessions on the service or for this client.
+ErrorCode = Literal[
+    "bad_request",
+    "unknown_exercise",
+    "bad_profile",
+    "session_exists",
+    "unknown_session",
+    "forbidden",
+    "limit_reached",
+    "internal",
+]
 
 
 class ErrorMessage(_Envelope):

@@ -11,6 +11,9 @@ use std::collections::BTreeMap;
 
 use serde::Deserialize;
 
+/// How long to wait, after the last awaited session finished, for repetitions still on their way.
+const REP_GRACE_MS: u64 = 500;
+
 /// `kinescore/session/{id}/rep`: one completed or partial repetition (only the fields shown here).
 #[derive(Deserialize)]
 struct Rep {
@@ -113,8 +116,8 @@ async fn main() -> Result<(), zenoh::Error> {
 
     loop {
         tokio::select! {
-            // Reps first: a session's last rep is sent before its "finished" status, so it must be
-            // printed before that status makes us exit.
+            // Reps first when both are ready (the service sends a session's last rep before its
+            // "finished" status); one that arrives after the status is printed in the grace period below.
             biased;
             Ok(sample) = reps.recv_async() => {
                 match serde_json::from_slice::<Rep>(&sample.payload().to_bytes()) {
@@ -137,6 +140,21 @@ async fn main() -> Result<(), zenoh::Error> {
                             break;
                         }
                     }
+                }
+            }
+        }
+    }
+    // The protocol orders each key's messages, not the two keys between them: a session's last rep
+    // may arrive after its "finished" status. Print whatever reps come within a grace period.
+    let grace = tokio::time::sleep(std::time::Duration::from_millis(REP_GRACE_MS));
+    tokio::pin!(grace);
+    loop {
+        tokio::select! {
+            _ = &mut grace => break,
+            Ok(sample) = reps.recv_async() => {
+                match serde_json::from_slice::<Rep>(&sample.payload().to_bytes()) {
+                    Ok(rep) => println!("{}", rep_line(&rep)),
+                    Err(e) => eprintln!("{}: cannot decode: {e}", sample.key_expr()),
                 }
             }
         }

@@ -60,16 +60,24 @@ def _control(zsession: zenoh.Session, key: str, request: dict[str, Any], timeout
     return body
 
 
-def start_session(zsession: zenoh.Session, timeout_s: float = 10.0, **request: Any) -> msg.StartReply:
-    """Ask the service to start a session (fields of StartRequest); ControlRefused says why not."""
-    return msg.StartReply.model_validate(_control(zsession, keys.CONTROL_START, request, timeout_s))
+def start_session(
+    zsession: zenoh.Session, timeout_s: float = 10.0, owner: str | None = None, **request: Any
+) -> msg.StartReply:
+    """Ask the service to start a session (fields of StartRequest); ControlRefused says why not.
+
+    owner: the client's name in a secure deployment (its certificate's CN): the request goes to
+    kinescore/control/{owner}/start, the only control key its ACL allows.
+    """
+    key = keys.CONTROL_START if owner is None else keys.control_key(keys.CONTROL_START_OWNED, owner)
+    return msg.StartReply.model_validate(_control(zsession, key, request, timeout_s))
 
 
-def stop_session(zsession: zenoh.Session, session_id: str, timeout_s: float = 10.0) -> msg.SummaryMessage:
+def stop_session(
+    zsession: zenoh.Session, session_id: str, timeout_s: float = 10.0, owner: str | None = None
+) -> msg.SummaryMessage:
     """Ask the service to finish a session; returns its final summary."""
-    return msg.SummaryMessage.model_validate(
-        _control(zsession, keys.CONTROL_STOP, {"session_id": session_id}, timeout_s)
-    )
+    key = keys.CONTROL_STOP if owner is None else keys.control_key(keys.CONTROL_STOP_OWNED, owner)
+    return msg.SummaryMessage.model_validate(_control(zsession, key, {"session_id": session_id}, timeout_s))
 
 
 def session_summaries(

@@ -18,6 +18,15 @@ import zenoh
 # Threads of a service running sessions (each sensor's sessions on one of them): docs/protocol.md, "Load".
 FRAME_THREADS = 1
 
+# The send queue of each link, for results put with congestion control DROP (service.py): a link whose
+# reader is slow fills its own queue and loses its own messages; a busy machine that delays a reader by
+# a few ms must not. Zenoh's defaults (2 batches a priority, a 1 ms wait before dropping) dropped frames
+# to a local client on the loaded 2-core machine; 16 batches and 20 ms did not.
+QUEUE_DATA = "transport/link/tx/queue/size/data"
+WAIT_BEFORE_DROP = "transport/link/tx/queue/congestion_control/drop/wait_before_drop"
+SEND_QUEUE: dict[str, int] = {QUEUE_DATA: 16, WAIT_BEFORE_DROP: 20_000}  # batches; µs
+ZENOH_DEFAULTS: dict[str, int] = {QUEUE_DATA: 2, WAIT_BEFORE_DROP: 1000}
+
 Mode = Literal["peer", "client", "router"]
 MODES: tuple[str, ...] = ("peer", "client", "router")
 
@@ -52,6 +61,9 @@ def zenoh_config(
         if endpoints:
             _check_endpoints(endpoints)
             config.insert_json5(key, json.dumps(list(endpoints)))
+    for key, value in SEND_QUEUE.items():
+        if config.get_json(key) == json.dumps(ZENOH_DEFAULTS[key]):  # the file's own setting wins
+            config.insert_json5(key, json.dumps(value))
     if multicast_scouting is None and (listen or connect):
         multicast_scouting = False
     if multicast_scouting is not None:

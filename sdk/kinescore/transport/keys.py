@@ -20,6 +20,9 @@ SESSION_LIVELINESS = ROOT + "/session/{session_id}"
 PROFILES = ROOT + "/profiles"
 CONTROL_START = ROOT + "/control/start"
 CONTROL_STOP = ROOT + "/control/stop"
+# The same requests on behalf of an owner (a secure deployment's ACL lets a client use its own name only).
+CONTROL_START_OWNED = ROOT + "/control/{owner}/start"
+CONTROL_STOP_OWNED = ROOT + "/control/{owner}/stop"
 
 # Wildcards a service or a game client declares once for every sensor / session.
 ALL_SENSORS = SENSOR_SKELETON.format(sensor_id="*")
@@ -29,6 +32,8 @@ ALL_EVENTS = SESSION_EVENT.format(session_id="*")
 ALL_STATUS = SESSION_STATUS.format(session_id="*")
 ALL_SUMMARIES = SESSION_SUMMARY.format(session_id="*")
 ALL_SESSIONS_LIVELINESS = SESSION_LIVELINESS.format(session_id="*")
+ALL_OWNED_STARTS = CONTROL_START_OWNED.format(owner="*")
+ALL_OWNED_STOPS = CONTROL_STOP_OWNED.format(owner="*")
 
 _ID = re.compile(r"[A-Za-z0-9_.\-]{1,64}")
 
@@ -54,3 +59,7 @@ def sensor_key(sensor_id: str) -> str:
 
 def session_key(template: str, session_id: str) -> str:
     return template.format(session_id=check_id(session_id, "session_id"))
+
+
+def control_key(template: str, owner: str) -> str:
+    return template.format(owner=check_id(owner, "owner"))

@@ -2,6 +2,10 @@
 
 Sessions are started by `kinescore/control/start` queries (or one with `--sensor ID --exercise ID`);
 SIGINT/SIGTERM finish every session (final summaries published and logged) and close Zenoh.
+
+By default the service listens on tcp/127.0.0.1:7447 only, with multicast scouting off: nothing on
+another machine can reach it. `--secure DIR` (a deployment from `kinescore certs`) runs it as a Zenoh
+router with mTLS and an ACL; listening elsewhere without it, or scouting, needs `--expose`.
 """
 
 from __future__ import annotations
@@ -13,8 +17,15 @@ import signal
 import sys
 import threading
 from pathlib import Path
+from typing import Any
+
+import zenoh
 
 from kinescore.transport.config import FRAME_THREADS, add_zenoh_arguments, config_from_args, open_session
+from kinescore.transport.limits import NOMINAL_FRAME_RATE_HZ, Limits
+
+DEFAULT_LISTEN = "tcp/127.0.0.1:7447"
+LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "[::1]", "::1")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -40,6 +51,41 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--threads", type=int, default=FRAME_THREADS, help=f"threads running sessions (default {FRAME_THREADS})"
     )
+    access = parser.add_argument_group("access and limits (docs/security.md)")
+    access.add_argument(
+        "--secure",
+        metavar="DIR",
+        type=Path,
+        help="a deployment made by `kinescore certs DIR`: router, mTLS, ACL, sessions owned by certificates",
+    )
+    access.add_argument(
+        "--expose", action="store_true", help="allow listening beyond loopback, or scouting, without --secure"
+    )
+    access.add_argument("--scouting", action="store_true", help="multicast scouting on (off by default)")
+    defaults = Limits()
+    access.add_argument(
+        "--max-sessions", type=int, default=defaults.max_sessions, help="running sessions (default %(default)s)"
+    )
+    access.add_argument(
+        "--max-sessions-per-client",
+        type=int,
+        default=defaults.max_sessions_per_client,
+        help="running sessions per owner; an open service has one, anonymous (default %(default)s)",
+    )
+    access.add_argument(
+        "--idle-timeout",
+        type=float,
+        default=defaults.idle_timeout_s,
+        metavar="S",
+        help="finish a session that has had no frame for S seconds; 0: never (default %(default)s)",
+    )
+    access.add_argument(
+        "--max-frame-rate",
+        type=float,
+        metavar="HZ",
+        help=f"frames a second per sensor, the rest dropped; 0: any (default {2 * NOMINAL_FRAME_RATE_HZ:.0f} with "
+        "--secure, any without: test harnesses replay faster than real time)",
+    )
     parser.set_defaults(func=run)
 
 
@@ -63,6 +109,8 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--frame-rate must be positive (Hz), got {args.frame_rate}")
     overrides = parse_assignments(args.set)  # a ProfileError (ValueError) names a bad --set
     log_path = None if args.no_log else (args.log or default_log_path())
+    limits = _limits(args)
+    config, deployment = _config(args)
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
@@ -70,9 +118,15 @@ def run(args: argparse.Namespace) -> int:
     # Sessions run one after the other on the frame thread: BLAS threads of their own would only fight over the cores.
     threadpool_limits(1)
     sys.setswitchinterval(SWITCH_INTERVAL_S)
-    config = config_from_args(args)
     zsession = open_session(config)
-    service = Service(zsession, frame_rate_hz=args.frame_rate, log_path=log_path, frame_threads=args.threads)
+    service = Service(
+        zsession,
+        frame_rate_hz=args.frame_rate,
+        log_path=log_path,
+        frame_threads=args.threads,
+        limits=limits,
+        deployment=deployment,
+    )
     try:
         if args.sensor is not None:
             request = {"sensor_id": args.sensor, "exercise": args.exercise, "session_id": args.session_id}
@@ -81,9 +135,7 @@ def run(args: argparse.Namespace) -> int:
             except msg.ControlError as exc:
                 raise CliError(exc.message.error) from None
             print(f"session {reply.session_id} started: {reply.exercise} on sensor {reply.sensor_id}", flush=True)
-        endpoints = ", ".join(args.listen + args.connect) or "scouting"
-        mode = json.loads(config.get_json("mode")) or "peer"  # unset means Zenoh's default
-        print(f"kinescore serve: ready ({mode}, {endpoints}); log: {log_path or 'none'}", flush=True)
+        print(f"kinescore serve: ready ({describe(config)}); log: {log_path or 'none'}", flush=True)
         while not stop.wait(0.1):
             pass
     finally:
@@ -91,3 +143,92 @@ def run(args: argparse.Namespace) -> int:
         zsession.close()
     print(f"kinescore serve: stopped; {len(summaries)} session(s) finished at shutdown", flush=True)
     return 0
+
+
+def _limits(args: argparse.Namespace) -> Limits:
+    from kinescore.cli import CliError
+
+    rate = args.max_frame_rate
+    if rate is None:
+        rate = 2 * NOMINAL_FRAME_RATE_HZ if args.secure is not None else 0.0
+    try:
+        return Limits(
+            max_sessions=args.max_sessions,
+            max_sessions_per_client=args.max_sessions_per_client,
+            idle_timeout_s=args.idle_timeout or None,
+            max_frame_rate_hz=rate or None,
+        )
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+
+
+def _config(args: argparse.Namespace) -> tuple[zenoh.Config, Any]:
+    """The Zenoh config (the deployment's with --secure), its endpoints checked; and the deployment, if any."""
+    from kinescore.cli import CliError
+    from kinescore.transport.deployment import SERVICE_CONFIG, load_deployment
+
+    deployment = None
+    if args.secure is not None:
+        if args.config is not None:
+            raise CliError("--secure DIR brings its own Zenoh config (DIR/service.json5): leave --config out")
+        args.config = str(args.secure / SERVICE_CONFIG)
+        deployment = load_deployment(args.secure)  # a ValueError names the file
+        if args.mode not in (None, "router"):
+            raise CliError("--secure runs the service as a Zenoh router (clients connect to it): leave --mode out")
+    config = config_from_args(args)
+    listen = _endpoints(config, "listen")
+    if not listen and not _endpoints(config, "connect") and args.config is None:
+        config.insert_json5("listen/endpoints", json.dumps([DEFAULT_LISTEN]))
+    elif not args.listen and args.config is None:
+        config.insert_json5("listen/endpoints", "[]")  # only the --connect endpoints: no listener of Zenoh's choice
+    scouting = args.scouting or (args.config is not None and _json(config, "scouting/multicast/enabled") is True)
+    config.insert_json5("scouting/multicast/enabled", json.dumps(scouting))
+    if deployment is not None:
+        if (
+            _json(config, "access_control/enabled") is not True
+            or _json(config, "transport/link/tls/enable_mtls") is not True
+        ):
+            raise CliError(
+                f"{args.config}: --secure needs access_control and mTLS enabled (`kinescore certs` writes both)"
+            )
+        return config, deployment
+    wide = [e for e in _endpoints(config, "listen") if not _is_loopback(e)]
+    if (wide or scouting) and not args.expose:
+        what = f"listening on {', '.join(wide)}" if wide else "multicast scouting"
+        raise CliError(
+            f"{what} lets other machines reach the service, and without --secure nothing checks who they are "
+            "(docs/security.md): use --secure DIR, or --expose to accept that"
+        )
+    return config, None
+
+
+def _json(config: zenoh.Config, key: str) -> Any:
+    try:
+        return json.loads(config.get_json(key))
+    except (zenoh.ZError, ValueError):
+        return None
+
+
+def _endpoints(config: zenoh.Config, which: str) -> list[str]:
+    """The config's listen or connect endpoints (Zenoh's defaults per mode are a dict: none chosen here)."""
+    value = _json(config, f"{which}/endpoints")
+    return [str(e) for e in value] if isinstance(value, list) else []
+
+
+def _is_loopback(endpoint: str) -> bool:
+    address = endpoint.partition("/")[2].split("#")[0]
+    host = address.rsplit(":", 1)[0] if address.count(":") == 1 or address.startswith("[") else address
+    return host in LOOPBACK_HOSTS or host.startswith("127.")
+
+
+def describe(config: zenoh.Config) -> str:
+    """ "router, listen tls/127.0.0.1:7447" -- what the config says, whichever option or file set it."""
+    mode = _json(config, "mode") or "peer"  # unset means Zenoh's default
+    parts = [str(mode)]
+    for which in ("listen", "connect"):
+        endpoints = _endpoints(config, which)
+        if endpoints:
+            parts.append(f"{which} {' '.join(endpoints)}")
+    if _json(config, "scouting/multicast/enabled") is True:
+        parts.append("scouting")
+    return ", ".join(parts)
