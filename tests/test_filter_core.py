@@ -78,6 +78,38 @@ def test_one_step_equals_filterpy_when_no_constraint_is_active(model: BodyModel,
     assert out.n_used == int(usable.sum())
 
 
+def test_covariance_stays_exactly_symmetric_through_constraints_and_missing_joints(model: BodyModel, session) -> None:
+    # The prediction symmetrises only the θ/θ̇ block (kernels.predict): every other writer of P, the
+    # update and the restricted-gain term included, must hand it on exactly symmetric.
+    times, _, centres = session
+    cekf = ConstrainedEKF(model)
+    states = np.full(15, int(TrackingState.TRACKED))
+    rng = np.random.default_rng(5)
+    active = 0
+    for t, z in zip(times, centres, strict=True):
+        z = z.copy()
+        z[rng.choice(15, 2, replace=False)] = np.nan
+        states[:] = int(TrackingState.TRACKED)
+        states[rng.choice(15, 2, replace=False)] = int(TrackingState.INFERRED)
+        out = cekf.step(t, z, states)
+        active += bool(out and out.active_constraints)
+        assert np.array_equal(cekf.P, cekf.P.T)
+    assert active > 10  # the restricted gain was exercised
+
+
+def test_innovation_covariance_not_positive_definite_resets_the_uncertainty_only(model: BodyModel, session) -> None:
+    times, _, centres = session
+    cekf = ConstrainedEKF(model)
+    for t, z in zip(times[:5], centres[:5], strict=True):
+        cekf.step(t, z)
+    x_before = cekf.x.copy()
+    cekf.P = -np.eye(cekf.n_state)  # S = H P Hᵀ + R is then indefinite: LAPACK's Cholesky must refuse it
+    out = cekf.step(times[5], centres[5])
+    assert out.reinitialised == "covariance reset (not positive definite)"
+    np.testing.assert_array_equal(cekf.P, np.eye(cekf.n_state) * cekf.tuning.p0_scale)
+    assert np.isfinite(cekf.x).all() and not np.array_equal(cekf.x, x_before)  # the prediction stands
+
+
 def test_restricted_gain_lands_on_the_constraint_and_the_printed_eq5_does_not() -> None:
     rng = np.random.default_rng(7)
     n, m = 6, 4

@@ -44,13 +44,16 @@ def test_block_prediction_equals_dense_f_p_ft_plus_q(model: BodyModel) -> None:
     rng = np.random.default_rng(2)
     cekf = ConstrainedEKF(model)
     b = rng.normal(size=(cekf.n_state, cekf.n_state))
-    cekf.P = b @ b.T / cekf.n_state + np.eye(cekf.n_state)
+    p = b @ b.T / cekf.n_state + np.eye(cekf.n_state)
+    cekf.P = 0.5 * (p + p.T)
     cekf.x = rng.normal(size=cekf.n_state)
     x0, p0, dt = cekf.x.copy(), cekf.P.copy(), 0.037
     cekf._predict(dt)
     f = cekf.transition_matrix(dt)
     np.testing.assert_allclose(cekf.x, f @ x0, atol=1e-13)
     np.testing.assert_allclose(cekf.P, f @ p0 @ f.T + cekf.process_noise_matrix(dt), atol=1e-12)
+    # Symmetrised only where rows and columns were combined in different orders: exact everywhere.
+    assert np.array_equal(cekf.P, cekf.P.T)
 
 
 def test_sigma2_groups_shared_left_right_and_overridable(model: BodyModel) -> None:

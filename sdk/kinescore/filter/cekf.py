@@ -103,6 +103,7 @@ class ConstrainedEKF:
         self.x = np.zeros(self.n_state)
         self.P = np.eye(self.n_state) * self.tuning.p0_scale
         self._work = np.empty((self.n_state, self.n_state))
+        self._variances = np.empty(3 * N_JOINT_CENTRES)  # R's diagonal of the frame being updated
         # Scratch of the compiled clamp: which components moved, by how much, to which side.
         self._moved = np.empty(self.n_state, dtype=np.int64)
         self._delta = np.empty(self.n_state)
@@ -363,7 +364,7 @@ class ConstrainedEKF:
             kin.positions,
             centres,
             usable,
-            self._measurement.variances(inferred, self._legs.contact_now),
+            self._measurement.variances(inferred, self._legs.contact_now, self._variances),
             self._measurement.pelvis_pairs,
             self.tuning.pelvis_error_correlation,
             self.tuning.robust_joint_threshold,

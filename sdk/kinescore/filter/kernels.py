@@ -2,10 +2,10 @@
 
 Why compiled: one step's algebra is ~1.5 MFLOP on the 93-element state, and written with numpy it is
 ~50 small calls whose Python overhead (1–3 µs each) costs more than the arithmetic itself. Here each
-stage is one call. The matrix products still go to BLAS (numba's np.dot) and the Cholesky factor to
-LAPACK (np.linalg.cholesky); written out by hand are only what has no library call in numba — the
-structured F P Fᵀ, the forward substitution with the Cholesky factor and the loops over the bounds
-(docs/filter.md, "Implementation"). The numpy formulation they replace is the reference in the tests.
+stage is one call. The matrix products go to BLAS (numba's np.dot); the Cholesky factor (dpotrf) and
+the triangular solve (dtrsm) go straight to scipy's LAPACK and BLAS, bound by symbol (no copy of S, no
+hand-written substitution); written out by hand are only the structured F P Fᵀ and the loops over the
+bounds (docs/filter.md, "Speed"). The numpy formulation they replace is the reference in the tests.
 
 Compiled once per machine and cached next to this file (numba's cache=True); the first CEKF of a
 fresh installation pays a few seconds of compilation. The kernels keep the GIL (no nogil): they last
@@ -15,13 +15,75 @@ back when another thread runs Python — in the live service that cost more than
 
 from __future__ import annotations
 
+from typing import Any
+
+import llvmlite.binding as llvm
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import get_cython_function_address
 
 # Status codes of `update`.
 UPDATE_OK = 0
 UPDATE_NOT_POSITIVE_DEFINITE = 1
 UPDATE_NOT_FINITE = 2
+
+
+# BLAS calls that numba has no np.* for: scipy's own BLAS (the one numba's np.dot uses), bound by a
+# symbol name, so that the compiled kernels stay cacheable (a raw address would change every run).
+_F64, _I32, _CHAR = types.CPointer(types.float64), types.CPointer(types.int32), types.CPointer(types.int8)
+
+
+def _blas(name: str, signature: Any, library: str = "cython_blas") -> Any:
+    """scipy's `name` (scipy.linalg.cython_blas or cython_lapack) as a function compiled kernels call
+    (callable from numba code only: Fortran conventions, every argument a pointer)."""
+    symbol = f"kinescore_scipy_{name}"
+    llvm.add_symbol(symbol, get_cython_function_address(f"scipy.linalg.{library}", name))
+    return types.ExternalFunction(symbol, signature)
+
+
+# dpotrf(uplo, n, a, lda, info): the Cholesky factor, in place on one triangle (column-major).
+_dpotrf = _blas("dpotrf", types.void(_CHAR, _I32, _F64, _I32, _I32), "cython_lapack")
+
+
+@njit(cache=True)
+def cholesky_lower(s: np.ndarray) -> bool:
+    """In place: the lower triangle of `s` (n, n), C order, becomes its Cholesky factor L (S = L Lᵀ);
+    the upper triangle is left as it was. False if S is not positive definite (LAPACK dpotrf).
+
+    Read column-major, C's lower triangle is the upper one: dpotrf 'U' gives U = Lᵀ there.
+    """
+    upper = np.array([ord("U")], np.int8)
+    n, info = np.array([s.shape[0]], np.int32), np.zeros(1, np.int32)
+    _dpotrf(upper.ctypes, n.ctypes, s.ctypes, n.ctypes, info.ctypes)
+    return info[0] == 0
+
+
+# dtrsm(side, uplo, transa, diag, m, n, alpha, a, lda, b, ldb): B ← α B A⁻¹ with side R (column-major).
+_dtrsm = _blas("dtrsm", types.void(_CHAR, _CHAR, _CHAR, _CHAR, _I32, _I32, _F64, _F64, _I32, _F64, _I32))
+
+
+@njit(cache=True)
+def solve_lower(chol: np.ndarray, b: np.ndarray) -> None:
+    """In place: B ← L⁻¹ B, L = `chol` (m, m) lower triangular, B (m, n); both C order (BLAS dtrsm).
+
+    Read column-major, B is Bᵀ and L is Lᵀ (upper): the same solve is X Lᵀ = Bᵀ, side R, upper.
+    """
+    m, n = b.shape
+    right, upper, plain = np.array([ord("R")], np.int8), np.array([ord("U")], np.int8), np.array([ord("N")], np.int8)
+    rows, columns, one = np.array([n], np.int32), np.array([m], np.int32), np.ones(1)
+    _dtrsm(
+        right.ctypes,
+        upper.ctypes,
+        plain.ctypes,
+        plain.ctypes,
+        rows.ctypes,
+        columns.ctypes,
+        one.ctypes,
+        chol.ctypes,
+        columns.ctypes,
+        b.ctypes,
+        rows.ctypes,
+    )
 
 
 @njit(cache=True)
@@ -53,11 +115,43 @@ def predict(x: np.ndarray, p: np.ndarray, sigma2: np.ndarray, dt: float) -> None
         for a in range(3):
             for b in range(3):
                 p[a * n + j, b * n + j] += sigma2[j] * g[a] * g[b]
-    for i in range(size):
+    # Made exactly symmetric where an entry and its mirror may differ: the θ and θ̇ block (its rows
+    # and columns were combined in different orders) and Q's θ̈ couplings (σ² g_a g_b, two roundings).
+    # Everywhere else both came from the same sums of a symmetric P: already equal, bit for bit.
+    for i in range(2 * n):
         for j in range(i):
             mean = 0.5 * (p[i, j] + p[j, i])
             p[i, j] = mean
             p[j, i] = mean
+    for j in range(n):
+        for a in range(2):
+            i = a * n + j
+            mean = 0.5 * (p[2 * n + j, i] + p[i, 2 * n + j])
+            p[2 * n + j, i] = mean
+            p[i, 2 * n + j] = mean
+
+
+@njit(cache=True)
+def measurement_variances(
+    variance: np.ndarray,
+    inferred: np.ndarray,
+    contact: np.ndarray,
+    inferred_factor: float,
+    contact_variance: float,
+    out: np.ndarray,
+) -> np.ndarray:
+    """`out` (3c,) ← R's diagonal: `variance` (3c,), times `inferred_factor` on an inferred centre's
+    rows, `contact_variance` on those of an ankle measured at its foot's place (`contact`)."""
+    for c in range(inferred.size):
+        for axis in range(3):
+            r = 3 * c + axis
+            if contact[c]:
+                out[r] = contact_variance
+            elif inferred[c]:
+                out[r] = variance[r] * inferred_factor
+            else:
+                out[r] = variance[r]
+    return out
 
 
 @njit(cache=True)
@@ -176,7 +270,11 @@ def update(
     for a in range(n_obs):
         for b in range(n_obs):
             p_oo[a, b] = p_obs[a, observed[b]]
-    s = np.dot(np.dot(jac, p_oo), jac.T)
+    jac_t = np.empty((n_obs, m))  # Jᵀ as its own C-order array: OpenBLAS's small "nn" GEMM beats "nt"
+    for r in range(m):
+        for a in range(n_obs):
+            jac_t[a, r] = jac[r, a]
+    s = np.dot(np.dot(jac, p_oo), jac_t)
     for r in range(m):
         s[r, r] += variances[rows[r]]
     for q in range(pelvis_pairs.shape[0]):
@@ -201,26 +299,21 @@ def update(
             for axis in range(3):
                 r = 3 * c + axis
                 s[r, r] += inflate * variances[rows[r]]
-    try:
-        chol = np.linalg.cholesky(s)
-    except Exception:  # numba cannot bind the exception; LAPACK's only failure here is "not PD"
+    if not cholesky_lower(s):
         return UPDATE_NOT_POSITIVE_DEFINITE, x.copy(), 0.0, worst_joint, worst_offset
-    # Forward substitution L [W | w] = [J | v] (row by row: each row's inner loop is contiguous).
+    # W = L⁻¹ J and w = L⁻¹ v (forward substitutions: BLAS for W, by hand for the vector).
+    solve_lower(s, jac)
     for i in range(m):
         for k in range(i):
-            factor = chol[i, k]
-            for c in range(n_obs):
-                jac[i, c] -= factor * jac[k, c]
-            rhs_v[i] -= factor * rhs_v[k]
-        inverse_pivot = 1.0 / chol[i, i]
-        for c in range(n_obs):
-            jac[i, c] *= inverse_pivot
-        rhs_v[i] *= inverse_pivot
+            rhs_v[i] -= s[i, k] * rhs_v[k]
+        rhs_v[i] *= 1.0 / s[i, i]
     a = np.dot(jac, p_obs)  # (m, size)
     nis_sum = np.dot(rhs_v, rhs_v)
     x_new = x + np.dot(rhs_v, a)
-    np.dot(a.T, a, out_p)  # into the buffer: no 70 kB temporary per frame
-    for i in range(size):
+    # AᵀA into the buffer (no 70 kB temporary per frame) by GEMM: at this size OpenBLAS's β = 0 GEMM
+    # (its small-matrix kernel) is faster than the symmetric rank-k dsyrk and than a fused β = 1 GEMM.
+    np.dot(a.T, a, out_p)
+    for i in range(size):  # exactly symmetric: GEMM sums AᵀA's (i, j) and (j, i) alike (tests hold it)
         for j in range(size):
             out_p[i, j] = p[i, j] - out_p[i, j]
     if not np.isfinite(nis_sum + x_new.sum()):

@@ -50,15 +50,18 @@ class Measurement:
             centres = np.where(usable[:, None], centres - self.bias, np.nan)
         return centres, usable, inferred, counts
 
-    def variances(self, inferred: np.ndarray, contact: np.ndarray) -> np.ndarray:
+    def variances(self, inferred: np.ndarray, contact: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """(45,) R's diagonal over every centre, inferred ones inflated, ankles measured at their foot's
-        place (`contact`) at contact_sd_m² (the update picks the usable rows)."""
-        if not inferred.any() and not contact.any():
-            return self.variance
-        factor = np.where(inferred, self.tuning.inferred_factor, 1.0)
-        variances = self.variance.reshape(N_JOINT_CENTRES, 3) * factor[:, None]
-        variances[contact] = self.tuning.contact_sd_m**2
-        return variances.ravel()
+        place (`contact`) at contact_sd_m² (the update picks the usable rows); into `out` if given
+        (the filter's per-frame scratch: one compiled pass, no temporaries)."""
+        return kernels.measurement_variances(
+            self.variance,
+            inferred,
+            contact,
+            self.tuning.inferred_factor,
+            self.tuning.contact_sd_m**2,
+            np.empty(3 * N_JOINT_CENTRES) if out is None else out,
+        )
 
     def noise(self, usable: np.ndarray, inferred: np.ndarray, contact: np.ndarray) -> np.ndarray:
         """Diagonal of R for the usable centres (rows in model order)."""
