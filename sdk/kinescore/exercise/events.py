@@ -61,6 +61,11 @@ class RepCompleted(_Event):
     held: float = Field(default=0.0, description="longest time held at the target position (s)")
     partial: bool = Field(description="too small or interrupted: reported, not counted")
     interrupted: bool = Field(default=False, description="the recording or tracking ended before the return")
+    partial_reason: Literal["too_small", "interrupted"] | None = Field(
+        default=None,
+        description="why a partial repetition was not counted: 'too_small' (below the profile's partial_fraction "
+        "of the target) or 'interrupted' (the recording or tracking ended before the return); null when counted",
+    )
     score: Score
 
 
@@ -88,5 +93,32 @@ class SidesMismatch(_Event):
     seen: Side = Field(description="what moved: 'left' or 'right' alone, or 'both'")
 
 
-Event = Annotated[RepStarted | RepCompleted | SetCompleted | HoldAchieved | SidesMismatch, Field(discriminator="type")]
+class Cue(_Event):
+    """Live feedback while the person moves, for a game to show or say: debounced (a code at most once per
+    repetition), with a stable `code` a game can map to its own words or animation and a human `text`."""
+
+    type: Literal["cue"] = "cue"
+    code: str = Field(description="'go_deeper', 'slow_down' or 'compensation.<name>' (a profile's compensation)")
+    text: str = Field(description="what to tell the person, in English")
+    side: Side
+    index: int | None = Field(default=None, description="the repetition in progress, once it has been announced")
+
+
+Phase = Literal["rest", "moving_out", "hold", "returning"]
+
+
+class Progress(BaseModel):
+    """Where the person is in the repetition, every frame: what a progress bar or an avatar cue follows."""
+
+    side: Side = Field(description="the side whose repetition this is (the one moving, for sides in turn)")
+    phase: Phase
+    fraction: float = Field(description="the primary signal above rest, as a fraction of the target (0-1)")
+    rep: int = Field(description="the repetition in progress, or the next one at rest (1-based)")
+    signal_deg: float = Field(description="the primary signal (deg), smoothed as the detector sees it")
+    target_deg: float = Field(description="the signal's target above rest (deg)")
+
+
+Event = Annotated[
+    RepStarted | RepCompleted | SetCompleted | HoldAchieved | SidesMismatch | Cue, Field(discriminator="type")
+]
 EVENT_ADAPTER: TypeAdapter[Event] = TypeAdapter(Event)

@@ -228,6 +228,19 @@ class RepetitionDetector:
         return self._last_index
 
     @property
+    def last_index(self) -> int:
+        """The index given to the last repetition announced (0 before the first)."""
+        return self._last_index
+
+    def coordinate_deg(self, name: str, index: int | None = None) -> float | None:
+        """A coordinate the detector keeps (deg; m for a translation) at absolute sample `index` (the latest by
+        default); None where it keeps no such coordinate or sample."""
+        if name not in self.coordinates or not self._values:
+            return None
+        k = len(self._values) - 1 if index is None else index - self.first
+        return float(self._values[k][self.coordinates.index(name)]) if 0 <= k < len(self._values) else None
+
+    @property
     def counts(self) -> dict[Side, int]:
         """Repetitions counted so far, per side."""
         return dict(self._counts)
@@ -299,6 +312,7 @@ class RepetitionDetector:
                 held=round(rep.held, 3),
                 partial=partial,
                 interrupted=interrupted,
+                partial_reason=("interrupted" if interrupted else "too_small") if partial else None,
                 score=score,
             )
         )

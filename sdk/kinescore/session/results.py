@@ -11,7 +11,17 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter
 
-from kinescore.exercise.events import HoldAchieved, RepCompleted, RepStarted, Score, SetCompleted, Side, SidesMismatch
+from kinescore.exercise.events import (
+    Cue,
+    HoldAchieved,
+    Progress,
+    RepCompleted,
+    RepStarted,
+    Score,
+    SetCompleted,
+    Side,
+    SidesMismatch,
+)
 
 SUMMARY_SCHEMA = 1
 
@@ -52,6 +62,7 @@ SessionEvent = Annotated[
     | SetCompleted
     | HoldAchieved
     | SidesMismatch
+    | Cue
     | FilterReinitialised
     | TrackingLost
     | TrackingRegained
@@ -87,6 +98,11 @@ class FrameResult(BaseModel):
     lengths_m: dict[str, float] = Field(default_factory=dict, description="segment lengths")
     active_constraints: list[str] = Field(default_factory=list, description="limits the estimate is held at")
     quality: TrackingQuality | None = None
+    progress: Progress | None = Field(
+        default=None,
+        description="the primary signal's phase and fraction of the target (null for the first ~0.1 s: the detector "
+        "smooths over 0.2 s, centred)",
+    )
     events: list[SessionEvent] = Field(default_factory=list)
     skipped: bool = Field(default=False, description="the frame could not be used; see error")
     error: str | None = None
@@ -111,6 +127,9 @@ class RepSummary(BaseModel):
     duration: float
     rom: dict[str, float] = Field(description="max − min per joint of interest (deg)")
     partial: bool
+    partial_reason: Literal["too_small", "interrupted"] | None = Field(
+        default=None, description="why a partial repetition was not counted (see rep_completed); null when counted"
+    )
     score: float = Field(description="0–100")
     score_parts: Score
 

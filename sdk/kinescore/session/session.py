@@ -18,6 +18,7 @@ from typing import Literal
 import numpy as np
 
 from kinescore.exercise import Overrides, Profile, RepCompleted, RepetitionDetector, SetCompleted, load_profile
+from kinescore.exercise.feedback import Feedback
 from kinescore.filter import ConstrainedEKF
 from kinescore.model import BodyModel, derived_angles
 from kinescore.sensors import Frame
@@ -75,6 +76,7 @@ class Session:
         self.height_m = height_m
         self.filter = ConstrainedEKF(self.model, self.profile.tuning, height_m=height_m)
         self.detector = RepetitionDetector(self.profile)
+        self.feedback = Feedback(self.detector)
         self._coordinates = self.model.coordinate_names
         # The angles go out in degrees, the pelvis position (the translations) in metres, each in its own field.
         self._rotations = np.flatnonzero(self.model.rotation_mask)
@@ -189,6 +191,7 @@ class Session:
         angles = dict(zip(self._coordinates, coords.tolist(), strict=True))
         derived = derived_angles(angles)
         events.extend(self._detect(self.detector.update(t, {**angles, **derived}, valid=not out.predicted_only)))
+        events.extend(self.feedback.cues(t))
         held = out.predicted_only and self._last_pose is not None and t - self._last_pose[0] > PREDICTION_WINDOW_S
         if held:
             assert self._last_pose is not None
@@ -210,6 +213,7 @@ class Session:
             lengths_m=dict(lengths_m),
             active_constraints=list(out.active_constraints),
             quality=quality,
+            progress=self.feedback.progress(t),
             events=events,
             skipped=False,
             error=None,

@@ -1,0 +1,153 @@
+"""Live feedback for games: where the person is in the repetition (progress) and cues while they move.
+
+Read off the repetition detector's state after each sample, never from the future: a game drives a
+progress bar with `Progress` every frame, and shows or says a `Cue` when something is happening now:
+
+- `compensation.<name>`: a profile's compensation is beyond its threshold during the repetition (the same
+  excursion from the repetition's start that the score's penalty measures, on the detector's unsmoothed
+  samples, so it comes as soon as it happens);
+- `go_deeper`: the movement has stalled (no new peak for STALL_S) short of GO_DEEPER_FRACTION of the
+  target, while there is still time to go on;
+- `slow_down`: the person turns back sooner than SLOW_DOWN_FRACTION of the profile's tempo after the start
+  (the way out of a repetition at the profile's tempo takes about half of it).
+
+Each code is said at most once per repetition (debounced); the texts are short English sentences, the
+codes stable for a game's own words.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+from kinescore.exercise.events import Cue, Phase, Progress
+from kinescore.exercise.reps import RepetitionDetector
+from kinescore.exercise.schema import Compensation
+from kinescore.exercise.side_detector import SideDetector
+
+STALL_S = 0.4  # s without a new peak: the movement has stopped going further
+GO_DEEPER_FRACTION = 0.9  # of the target: a stall below this earns a go_deeper
+GO_DEEPER_MIN_FRACTION = 0.3  # ... once the movement is clearly one (not a fidget at rest)
+SLOW_DOWN_FRACTION = 0.25  # of the tempo: turning back sooner than this after the start is too fast
+HOLD_SETTLE_S = 0.3  # s without a new peak before the phase reads "hold" (not the turn of a quick movement)
+HOLD_BAND_FRACTION = 0.05  # of the target: within this of the peak is holding
+
+
+def _excursion(compensation: Compensation, change: float) -> float:
+    if compensation.direction == "positive":
+        return max(change, 0.0)
+    if compensation.direction == "negative":
+        return max(-change, 0.0)
+    return abs(change)
+
+
+def cue_text(compensation: Compensation) -> str:
+    """The words of a compensation cue: the profile's description, as a caution."""
+    what = compensation.description or compensation.name.replace("_", " ")
+    return f"Careful: {what}."
+
+
+class Feedback:
+    """Progress and cues of one detector; call `update(t)` after each detector update."""
+
+    def __init__(self, detector: RepetitionDetector) -> None:
+        self.detector = detector
+        self.exercise = detector.exercise
+        self._said: set[tuple[str, int, str]] = set()  # (code, repetition start sample, side)
+        # (side, repetition start sample) -> the peak at which it turned back: "returning" holds until the
+        # repetition ends or goes a band beyond that peak (no flicker between hold and returning at the top).
+        self._turned: dict[tuple[str, int], float] = {}
+        self._peaks: deque[tuple[float, float]] = deque()  # (t, peak) of the repetition in progress
+        self._hold_peak: float | None = None  # the peak a hold began at: it lasts until a band beyond it
+        self._leaving = False  # at rest as the detector sees it, but clearly on the way out
+
+    def _primary(self) -> SideDetector:
+        """The side that is moving (sides in turn), else the first."""
+        sides = self.detector.sides
+        return next((d for d in sides if d.rep is not None), sides[0])
+
+    def progress(self, t: float) -> Progress | None:
+        side = self._primary()
+        s = side.last_value
+        if s == float("inf"):
+            return None  # no sample yet
+        target = self.exercise.signal_target_deg(side.side)
+        rest = side.baseline if side.baseline is not None else side.rest_level
+        fraction = min(1.0, max(0.0, (s - rest) / target)) if target > 0 else 0.0
+        rep = side.rep
+        if rep is None:
+            # Clearly off rest but not yet past the detector's start level: on the way out (the repetition
+            # itself is known once the start level is crossed; the bar should not wait for it).
+            # (Hysteresis: once leaving, until back within half the end level of rest.)
+            level = side.rest_delta if self._leaving else side.end_level
+            self._leaving = side.baseline is not None and s > side.baseline + level
+            phase: Phase = "moving_out" if self._leaving else "rest"
+            self._turned.clear()
+            self._peaks.clear()
+            self._hold_peak = None
+        else:
+            self._leaving = False
+            band = HOLD_BAND_FRACTION * target
+            key = (side.side, rep.start)
+            if side.settling or s < rep.peak - band:
+                self._turned.setdefault(key, rep.peak)
+            if key in self._turned and rep.peak > self._turned[key] + band:
+                del self._turned[key]  # it went on further after all
+            self._peaks.append((t, rep.peak))
+            while len(self._peaks) > 1 and self._peaks[1][0] <= t - HOLD_SETTLE_S:
+                self._peaks.popleft()
+            t_then, peak_then = self._peaks[0]
+            holding = self._hold_peak is not None and rep.peak < self._hold_peak + band
+            if key in self._turned:
+                phase, self._hold_peak = "returning", None
+            elif holding or (t - t_then >= HOLD_SETTLE_S and rep.peak - peak_then < band):  # a peak that stopped
+                phase = "hold"
+                self._hold_peak = rep.peak if not holding else self._hold_peak
+            else:
+                phase, self._hold_peak = "moving_out", None
+        index = rep.index if rep is not None and rep.announced else self.detector.last_index + 1
+        return Progress.model_construct(
+            side=side.side,
+            phase=phase,
+            fraction=round(fraction, 3),
+            rep=index,
+            signal_deg=round(side.orientation * s, 2),
+            target_deg=round(target, 2),
+        )
+
+    def cues(self, t: float) -> list[Cue]:
+        out: list[Cue] = []
+        for side in self.detector.sides:
+            rep = side.rep
+            if rep is None or side.baseline is None or rep.provisional:
+                continue
+            index = rep.index if rep.announced else None
+            for code, text in self._due(side, t):
+                key = (code, rep.start, side.side)
+                if key not in self._said:
+                    self._said.add(key)
+                    out.append(Cue(t=t, code=code, text=text, side=side.side, index=index))
+        return out
+
+    def _due(self, side: SideDetector, t: float) -> list[tuple[str, str]]:
+        rep = side.rep
+        assert rep is not None and side.baseline is not None
+        exercise, detector = self.exercise, self.detector
+        due = []
+        for compensation in exercise.compensations:
+            start = detector.coordinate_deg(compensation.coordinate, rep.start)
+            now = detector.coordinate_deg(compensation.coordinate)
+            if (
+                start is not None
+                and now is not None
+                and _excursion(compensation, now - start) > compensation.threshold_deg
+            ):
+                due.append((f"compensation.{compensation.name}", cue_text(compensation)))
+        target = exercise.signal_target_deg(side.side)
+        reached = (rep.peak - side.baseline) / target if target > 0 else 1.0
+        if not side.settling and t - rep.t_peak >= STALL_S and GO_DEEPER_MIN_FRACTION <= reached < GO_DEEPER_FRACTION:
+            due.append(("go_deeper", f"Go a little further: {100 * reached:.0f}% of the target so far."))
+        tempo = exercise.tempo
+        turned = side.settling or side.last_value < rep.peak - HOLD_BAND_FRACTION * target
+        if tempo is not None and turned and rep.t_peak - rep.t_start < SLOW_DOWN_FRACTION * tempo:
+            due.append(("slow_down", f"Slow down: take about {tempo:g} s for each repetition."))
+        return due
