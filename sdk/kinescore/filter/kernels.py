@@ -99,17 +99,16 @@ def predict(x: np.ndarray, p: np.ndarray, sigma2: np.ndarray, dt: float) -> None
     for i in range(n):
         x[i] += dt * x[n + i] + half * x[2 * n + i]
         x[n + i] += dt * x[2 * n + i]
-    for i in range(n):  # θ rows first: they use the θ̇ rows before those change
+    for i in range(n):  # F P: a θ row takes its θ̇ row before that changes (one pass over both)
         for j in range(size):
-            p[i, j] += dt * p[n + i, j] + half * p[2 * n + i, j]
-    for i in range(n):
-        for j in range(size):
-            p[n + i, j] += dt * p[2 * n + i, j]
-    for i in range(size):
+            rate, acceleration = p[n + i, j], p[2 * n + i, j]
+            p[i, j] += dt * rate + half * acceleration
+            p[n + i, j] = rate + dt * acceleration
+    for i in range(size):  # (F P) Fᵀ: the same on the columns
         for j in range(n):
-            p[i, j] += dt * p[i, n + j] + half * p[i, 2 * n + j]
-        for j in range(n):
-            p[i, n + j] += dt * p[i, 2 * n + j]
+            rate, acceleration = p[i, n + j], p[i, 2 * n + j]
+            p[i, j] += dt * rate + half * acceleration
+            p[i, n + j] = rate + dt * acceleration
     g = np.array([dt**3 / 6.0, half, dt])
     for j in range(n):
         for a in range(3):
