@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 TEST_STAMP := $(VENV)/.installed-test
 BENCH_STAMP := $(VENV)/.installed-bench
 
-.PHONY: demo test test-clients fuzz lint clean bench
+.PHONY: demo test test-clients test-service fuzz lint clean bench
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -31,7 +31,12 @@ test: $(TEST_STAMP)
 	$(VENV)/bin/ruff check sdk tests bench examples
 	$(VENV)/bin/ruff format --check sdk tests bench examples
 	$(VENV)/bin/mypy
-	$(PY) -m pytest -q -m "not clients"
+	$(PY) -m pytest -q -m "not clients and not service"
+
+# `kinescore serve` under abuse (thousands of starts, a stuck reader and a flooding sensor beside good
+# sessions, kill -9, SIGTERM with 500 sessions): 20-90 s a test, so not part of `make test`.
+test-service: $(TEST_STAMP)
+	$(PY) -m pytest -q -s -m service -p no:cacheprovider
 
 # Compiled example clients (the Rust one builds zenoh from crates.io: 10-30 min cold, cached in
 # ~/.cache/kinescore/rust-target). Not part of `make test`.

@@ -16,6 +16,7 @@ import zenoh
 from kinescore import messages as msg
 from kinescore.transport import keys, loopback_endpoint, open_session, zenoh_config
 from kinescore.transport.client import ControlRefused, Inbox, query_json, session_summaries, start_session, stop_session
+from kinescore.transport.limits import Limits
 from kinescore.transport.sensor import publish_frames, scripted_frames, sensor_publisher
 from kinescore.transport.service import Service
 
@@ -168,7 +169,9 @@ def test_bad_frames_are_reported_and_the_session_goes_on(
     results = [msg.FrameMessage.model_validate(f) for f in frames_out.items]
     assert all(r.session_id == reply.session_id for r in results)
     assert [r.t for r in results] == pytest.approx([f.t for f in squat_frames[:20]])
-    assert service.stop_session(reply.session_id).frames == 20
+    final = service.stop_session(reply.session_id)
+    assert final.frames == 20
+    assert final.errors == 3  # the frames the service refused before the Session count as errors too
 
 
 def test_session_survives_client_disconnect(endpoint: str, service: Service, squat_frames: list) -> None:
@@ -284,3 +287,112 @@ def test_two_frame_threads_keep_each_sessions_frames_in_order(endpoint: str, squ
     for session_id in ids.values():
         assert [f["t"] for f in frames_out.items if f["session_id"] == session_id] == [f.t for f in squat_frames[:40]]
     assert len(frames_out.items) == 120
+
+
+def _service(endpoint: str, log_path, **limits) -> tuple[zenoh.Session, Service]:
+    zsession = open_session(zenoh_config("peer", listen=[endpoint]))
+    return zsession, Service(zsession, log_path=log_path, limits=Limits(**limits) if limits else None)
+
+
+def test_a_wildcard_control_query_starts_nothing(client: zenoh.Session, service: Service) -> None:
+    request = {"sensor_id": "k", "exercise": "deep_squat"}
+    replies = query_json(client, "kinescore/control/*", request)
+    assert replies and all(not ok and body["code"] == "bad_request" for ok, body in replies)
+    assert "no wildcard" in replies[0][1]["error"]
+    assert query_json(client, "kinescore/control/**", request) and service.sessions() == []
+
+
+def test_limits_per_service_and_per_client_refuse_with_a_clear_error(endpoint: str) -> None:
+    zs, service = _service(endpoint, None, max_sessions=3, max_sessions_per_client=2)
+    try:
+        with open_session(zenoh_config("peer", connect=[endpoint])) as game:
+            for owner in ("a", "a"):
+                start_session(game, owner=owner, sensor_id="k", exercise="arm_raise")
+            with pytest.raises(ControlRefused, match="limit_reached: client 'a' runs 2 sessions"):
+                start_session(game, owner="a", sensor_id="k", exercise="arm_raise")
+            start_session(game, owner="b", sensor_id="k", exercise="arm_raise")
+            with pytest.raises(ControlRefused, match="limit_reached: the service runs 3 sessions"):
+                start_session(game, owner="c", sensor_id="k", exercise="arm_raise")
+            # An owner stops only its own sessions; the owner-less key (an admin's) stops any.
+            theirs = next(i for i in service.sessions() if i.startswith("b."))
+            with pytest.raises(ControlRefused, match="unknown_session"):
+                stop_session(game, theirs, owner="a")
+            assert stop_session(game, theirs).state == "finished"
+            start_session(game, owner="c", sensor_id="k", exercise="arm_raise")  # room again
+    finally:
+        service.close()
+        zs.close()
+
+
+def test_an_idle_session_is_finished_and_logged(endpoint: str, tmp_path, squat_frames: list) -> None:
+    zs, service = _service(endpoint, tmp_path / "sessions.jsonl", idle_timeout_s=0.6)
+    try:
+        with open_session(zenoh_config("peer", connect=[endpoint])) as game:
+            fed = start_session(game, sensor_id="k-fed", exercise="deep_squat").session_id
+            idle = start_session(game, sensor_id="k-idle", exercise="deep_squat").session_id
+            publisher = sensor_publisher(game, "k-fed")
+            for frame in squat_frames[:40]:  # 1.3 s of frames at 30 Hz: the fed one never goes idle
+                publisher.put(msg.encode_sensor_frame(frame))
+                time.sleep(1 / 30)
+            assert service.sessions() == [fed]
+            assert wait_until(lambda: service.sessions() == [], timeout_s=3.0)
+        logged = {e["session_id"]: e for e in map(json.loads, (tmp_path / "sessions.jsonl").read_text().splitlines())}
+        assert logged[idle]["ended"] == "idle" and logged[idle]["frames"] == 0
+        assert logged[fed]["ended"] == "idle" and logged[fed]["frames"] == 40
+    finally:
+        service.close()
+        zs.close()
+
+
+def test_a_flooding_sensor_is_cut_to_its_rate_and_the_drops_counted(endpoint: str, tmp_path, squat_frames) -> None:
+    zs, service = _service(endpoint, tmp_path / "sessions.jsonl", max_frame_rate_hz=50.0)
+    try:
+        with open_session(zenoh_config("peer", connect=[endpoint])) as game:
+            session_id = start_session(game, sensor_id="flood", exercise="deep_squat").session_id
+            started = time.monotonic()
+            publish_frames(sensor_publisher(game, "flood"), squat_frames[:160], rate_hz=400)  # 0.4 s
+            elapsed = time.monotonic() - started
+            time.sleep(0.3)
+            summary = stop_session(game, session_id)
+        allowed = 50 + 50 * (elapsed + 0.3)  # a second's burst, then the rate
+        assert 50 <= summary.frames <= allowed, (summary.frames, elapsed)
+        logged = json.loads((tmp_path / "sessions.jsonl").read_text().splitlines()[-1])
+        assert logged["frames_dropped"] == 160 - summary.frames
+        assert summary.errors == logged["frames_dropped"]  # skipped frames: counted in errors
+    finally:
+        service.close()
+        zs.close()
+
+
+def test_restart_rebuilds_the_index_never_reuses_ids_and_records_cut_off_sessions(
+    endpoint: str, tmp_path, squat_frames: list
+) -> None:
+    log_path = tmp_path / "sessions.jsonl"
+    zs, service = _service(endpoint, log_path)
+    with open_session(zenoh_config("peer", connect=[endpoint])) as game:
+        start_session(game, sensor_id="k1", exercise="deep_squat", session_id="done-1")
+        stop_session(game, "done-1")
+        start_session(game, sensor_id="k2", exercise="deep_squat", session_id="cut-1")
+        reps = Inbox(game, keys.ALL_REPS)
+        publish_frames(sensor_publisher(game, "k2"), squat_frames, rate_hz=600)
+        assert reps.wait_for(2, 20.0)
+    checkpoints = [json.loads(line) for line in log_path.with_name("sessions.running.jsonl").read_text().splitlines()]
+    assert [c["counted"] for c in checkpoints if c["session_id"] == "cut-1"][-1] == 2
+    # A crash: the service ends without finishing cut-1 (its frame threads and Zenoh are simply dropped).
+    service._closed = True
+    zs.close()
+    zs, service = _service(endpoint, log_path)
+    try:
+        with open_session(zenoh_config("peer", connect=[endpoint])) as game:
+            (done,) = session_summaries(game, "done-1")
+            (cut,) = session_summaries(game, "cut-1")
+            assert done.state == "finished" and cut.state == "finished" and cut.counted == 2
+            for used in ("done-1", "cut-1"):
+                with pytest.raises(ControlRefused, match="session_exists: .* never given twice"):
+                    start_session(game, sensor_id="k1", exercise="deep_squat", session_id=used)
+        logged = [json.loads(line) for line in log_path.read_text().splitlines()]
+        assert [(e["session_id"], e["ended"]) for e in logged] == [("done-1", "stopped"), ("cut-1", "interrupted")]
+        assert log_path.with_name("sessions.running.jsonl").read_text() == ""
+    finally:
+        service.close()
+        zs.close()

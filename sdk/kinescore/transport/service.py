@@ -362,14 +362,14 @@ class Service:
             sensor_id = keys.chunk(key, 2)
             if thread_of_sensor.get(sensor_id) != index:
                 continue
+            if self._rate_limit is not None and not self._rate_limit.allow(sensor_id, time.monotonic()):
+                self._drop(sensor_id)  # before the lock: a flood costs a bucket check a frame
+                continue
             with self._lock:
                 targets = self._by_sensor.get(sensor_id)
                 if not targets:
                     continue
                 targets = list(targets)
-            if self._rate_limit is not None and not self._rate_limit.allow(sensor_id, time.monotonic()):
-                self._drop(sensor_id, targets)
-                continue
             payload = sample.payload.to_bytes()
             for live in targets:
                 try:
@@ -378,8 +378,11 @@ class Service:
                 except Exception:  # a bug must not silence the session's other frames, nor other sessions
                     log.exception("session %s: frame processing failed", live.session_id)
 
-    def _drop(self, sensor_id: str, targets: list[_Live]) -> None:
+    def _drop(self, sensor_id: str) -> None:
         """A frame beyond the sensor's rate: counted in each of its sessions' errors, logged once a second."""
+        targets = list(self._by_sensor.get(sensor_id, ()))  # a copy under the GIL: others change it under the lock
+        if not targets:
+            return
         for live in targets:
             live.dropped += 1
         now = time.monotonic()
