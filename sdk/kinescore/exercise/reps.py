@@ -43,6 +43,10 @@ therapist's version):
 
 ROM is max − min of each joint of interest over [t_start, t_end], on angles smoothed by a Savitzky–Golay
 filter (peak-preserving) so that noise does not inflate it.
+
+(Over 400 lines, a tenth of them this description: the detector's rules are written once, here, beside
+the history, ROM and scoring they drive; one side's state machine is side_detector.py, the live
+feedback read off it is feedback.py.)
 """
 
 from __future__ import annotations
