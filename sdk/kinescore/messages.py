@@ -10,6 +10,9 @@ What clients send (`INCOMING`) is validated strictly: an unknown field is refuse
 What they read is open to additive change (docs/protocol.md's versioning rule): its models and schemas
 allow fields they do not list, and an event union has a last branch, UnknownEvent, for the event types a
 newer service adds, so that a client generated from these schemas skips them instead of failing.
+
+(Over 400 lines on purpose: every message of the protocol is here, so that `MESSAGES`, the schemas that
+generators read and the protocol's documentation are checked against one list.)
 """
 
 from __future__ import annotations
