@@ -221,3 +221,18 @@ def test_replay_loop_carries_the_times_on() -> None:
     times = [f.t for f, _ in zip(looped(frames, 1 / 30, loop=True), range(95), strict=False)]
     assert len(times) == 95 and all(b - a == pytest.approx(1 / 30) for a, b in zip(times, times[1:], strict=False))
     assert [f.t for f in looped(frames, 1 / 30, loop=False)] == [f.t for f in frames]
+
+
+def test_ready_line_names_the_endpoints_of_a_config_file(tmp_path: Path) -> None:
+    endpoint = loopback_endpoint()
+    config = tmp_path / "zenoh.json5"
+    config.write_text(json.dumps({"mode": "router", "listen": {"endpoints": [endpoint]}}))
+    command = [sys.executable, "-m", "kinescore", "serve", "--config", str(config), "--no-log"]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    try:
+        assert process.stdout is not None
+        ready = process.stdout.readline()
+        assert f"ready (router, listen {endpoint});" in ready, ready  # was "(router, scouting)"
+    finally:
+        process.kill()
+        process.wait()

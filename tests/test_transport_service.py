@@ -9,10 +9,12 @@ import json
 import threading
 import time
 from collections.abc import Callable, Iterator
+from pathlib import Path
 
 import pytest
 import zenoh
 
+import kinescore
 from kinescore import messages as msg
 from kinescore.transport import keys, loopback_endpoint, open_session, zenoh_config
 from kinescore.transport.client import ControlRefused, Inbox, query_json, session_summaries, start_session, stop_session
@@ -121,6 +123,8 @@ def test_bad_start_request_says_why(client: zenoh.Session, request_body: dict, c
     assert refused.value.message.code == code
     for word in words:
         assert word in refused.value.message.error
+    for server_path in (str(Path(kinescore.__file__).parent), str(Path.home())):  # never where the service runs
+        assert server_path not in refused.value.message.error
 
 
 def test_error_reply_is_json_and_duplicate_ids_are_refused(client: zenoh.Session) -> None:
