@@ -44,6 +44,9 @@ class ServiceProcess:
     def __init__(self, extra: list[str] | None = None) -> None:
         self.endpoint = f"tcp/127.0.0.1:{free_port()}"
         command = [sys.executable, "-m", "kinescore", "serve", "--listen", self.endpoint, "--no-log", *(extra or [])]
+        # The bench measures capacity: serve's session limits (500, and 100 per client: the ramp's all come
+        # from this one client) must not be what stops the ramp.
+        command += ["--max-sessions", "1000000", "--max-sessions-per-client", "1000000"]
         self.process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
         for line in self.process.stdout or ():
             if "ready" in line:
