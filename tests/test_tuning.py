@@ -155,7 +155,12 @@ def test_tune_never_writes_a_shipped_profile_without_write_builtin(tmp_path, mon
     assert main(["tune", "--exercise", "arm_raise", "--seeds", "101", "--max-evaluations", "1"]) == 0
     assert (tmp_path / "arm_raise.tuning.json").is_file()
     # --out anywhere under the shipped folder is refused before any tuning, with the way to do it on purpose.
-    for out in (shipped, folder / "new.json", folder / "sub" / "x.json", folder / ".." / folder.name / "arm_raise.json"):
+    for out in (
+        shipped,
+        folder / "new.json",
+        folder / "sub" / "x.json",
+        folder / ".." / folder.name / "arm_raise.json",
+    ):
         assert main(["tune", "--exercise", "arm_raise", "--out", str(out), "--max-evaluations", "1"]) != 0
         assert "--write-builtin" in capsys.readouterr().err
     assert contents() == before  # no file under tuning_profiles/ written, changed or added
