@@ -21,6 +21,30 @@ from kinescore.session import Session
 
 SCHEMA1 = Path(__file__).parent / "data" / "tuning_schema1"
 BEFORE = json.loads((SCHEMA1 / "filter_inputs_before_schema2.json").read_text())
+# Tuning decisions taken after the schema change, setting by setting (the fixture holds what the files
+# gave before it): issue 11's restarts, chosen on UI-PRMD subject 1 (docs/filter.md, 'Restarts').
+_NO_ONE_JOINT_RESTARTS = {"robust_joint_threshold": 9.0, "joint_outlier": None, "joint_offset_m": None}
+CHANGED_SINCE: dict[str, dict[str, object]] = {
+    **{
+        profile_id: _NO_ONE_JOINT_RESTARTS
+        for profile_id in (
+            "deep_squat",
+            "inline_lunge",
+            "sit_to_stand",
+            "straight_leg_raise",
+            "shoulder_abduction",
+            "shoulder_extension",
+            "shoulder_rotation",
+        )
+    },
+    "hurdle_step": {**_NO_ONE_JOINT_RESTARTS, "joint_offset_m": 0.4},
+}
+
+
+def expected_inputs(profile_id: str) -> dict:
+    before = json.loads(json.dumps(BEFORE[profile_id]))
+    before["settings"].update(CHANGED_SINCE.get(profile_id, {}))
+    return before
 
 
 def filter_inputs(tuning: FilterTuning, coordinates: list[str]) -> dict:
@@ -49,7 +73,7 @@ def test_shipped_profile_gives_the_filter_exactly_what_it_gave_before(profile_id
     with warnings.catch_warnings():
         warnings.simplefilter("error", FutureWarning)  # the shipped files are of the current schema
         tuning = load_profile(profile_id).tuning
-    before = BEFORE[profile_id]
+    before = expected_inputs(profile_id)
     assert tuning.schema_version == TUNING_SCHEMA
     assert filter_inputs(tuning, before["coordinates"]) == before  # exact: Q's σ², R, bias, every setting
 
@@ -58,7 +82,9 @@ def test_shipped_profile_gives_the_filter_exactly_what_it_gave_before(profile_id
 def test_schema1_file_reads_as_the_shipped_schema2_file(profile_id):
     with pytest.warns(FutureWarning, match="schema 1"):
         old = load_tuning_file(SCHEMA1 / f"{profile_id}.json")
-    assert old == load_tuning_file(tuning_profiles_dir() / f"{profile_id}.json")
+    shipped = load_tuning_file(tuning_profiles_dir() / f"{profile_id}.json")
+    changed = CHANGED_SINCE.get(profile_id, {})
+    assert old.model_copy(update={**changed, "provenance": shipped.provenance}) == shipped
     before = BEFORE[profile_id]
     assert filter_inputs(old, before["coordinates"]) == before
 
@@ -73,7 +99,9 @@ def test_upgrade_command_rewrites_a_schema1_file(tmp_path, capsys):
     assert data["sigma2"]["lumbar"] == 7764.466426 and data["r"]["variance"] == {"x": 0.0009, "y": 0.005, "z": 0.0019}
     with warnings.catch_warnings():
         warnings.simplefilter("error", FutureWarning)
-        assert load_tuning_file(path) == load_tuning_file(tuning_profiles_dir() / "deep_squat.json")
+        upgraded = load_tuning_file(path)
+    shipped = load_tuning_file(tuning_profiles_dir() / "deep_squat.json")
+    assert upgraded.model_copy(update={**CHANGED_SINCE["deep_squat"], "provenance": shipped.provenance}) == shipped
 
 
 def _profile_with_tuning(tmp_path: Path, tuning: dict) -> Path:

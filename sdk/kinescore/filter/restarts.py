@@ -119,6 +119,11 @@ def _nis_threshold(quantile: float, n_measurements: int) -> float:
     return float(chi2.ppf(quantile, n_measurements) / n_measurements)
 
 
+def _threshold(value: float | None, unit: str = "") -> str:
+    """A restart rule's threshold as a reason says it: 'off' for a rule the tuning turned off."""
+    return "off" if value is None else f"{value:g}{unit}"
+
+
 class Divergence:
     """The restart rules: a NIS jump (a person swap, a skeleton flip), or for several frames a NIS, one
     joint's innovation or one joint's offset above its threshold, once the last start is
@@ -142,9 +147,10 @@ class Divergence:
         forgets the held lengths: another person)."""
         tuning = self.tuning
         threshold = max(_nis_threshold(tuning.nis_quantile, 3 * n_used), tuning.nis_floor)
-        diverging = nis > threshold or worst_joint > tuning.joint_outlier
+        outlier, offset = tuning.joint_outlier, tuning.joint_offset_m
+        diverging = nis > threshold or (outlier is not None and worst_joint > outlier)
         self.diverging = self.diverging + 1 if diverging else 0
-        self.offset_frames = self.offset_frames + 1 if worst_offset > tuning.joint_offset_m else 0
+        self.offset_frames = self.offset_frames + 1 if offset is not None and worst_offset > offset else 0
         jump = nis > tuning.nis_jump
         settled = t - self.started_t >= tuning.reinit_holdoff_s
         stuck = self.offset_frames >= tuning.offset_frames
@@ -156,7 +162,7 @@ class Divergence:
             f"divergence: NIS {nis:.1f} above {tuning.nis_jump:g} (a jump: person swap or skeleton flip)"
             if jump
             else f"divergence for {frames} frames: NIS {nis:.1f} (threshold {threshold:.2f}), worst joint"
-            f" innovation {worst_joint:.1f} (threshold {tuning.joint_outlier:g}),"
-            f" {worst_offset:.2f} m off (threshold {tuning.joint_offset_m:g} m)"
+            f" innovation {worst_joint:.1f} (threshold {_threshold(outlier)}),"
+            f" {worst_offset:.2f} m off (threshold {_threshold(offset, ' m')})"
         )
         return reason, jump

@@ -177,18 +177,19 @@ class FilterTuning(_Strict):
         description="NIS per degree of freedom below which a frame never counts as diverging (Kinect errors are not white)",
     )
     divergence_frames: int = Field(5, ge=1, description="consecutive diverging frames that trigger a re-initialisation")
-    joint_outlier: float = Field(
+    joint_outlier: float | None = Field(
         30.0,
         gt=0.0,
         description="a frame also diverges when one joint centre's innovation, Σ v²/S over its 3 axes, exceeds "
-        "this (the frame NIS averages one lost limb away over 15 centres)",
+        "this (the frame NIS averages one lost limb away over 15 centres); null: no one-joint divergence (with "
+        "the robust update on, an outlying joint is down-weighted, not a reason to start again)",
     )
-    joint_offset_m: float = Field(
+    joint_offset_m: float | None = Field(
         0.2,
         gt=0.0,
         description="a joint centre predicted this far (m) from its measurement for offset_frames frames in a row "
         "re-initialises: the estimate is caught in a wrong configuration that its own uncertainty covers (a large "
-        "P hides it from the NIS)",
+        "P hides it from the NIS); null: no such rule",
     )
     offset_frames: int = Field(
         8, ge=1, description="consecutive frames beyond joint_offset_m (longer than a fast movement's lag)"
