@@ -32,7 +32,6 @@ CHANGED_SINCE: dict[str, dict[str, object]] = {
             "inline_lunge",
             "sit_to_stand",
             "straight_leg_raise",
-            "shoulder_abduction",
             "shoulder_extension",
             "shoulder_rotation",
         )
