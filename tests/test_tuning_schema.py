@@ -28,8 +28,6 @@ CHANGED_SINCE: dict[str, dict[str, object]] = {
     **{
         profile_id: _NO_ONE_JOINT_RESTARTS
         for profile_id in (
-            "deep_squat",
-            "inline_lunge",
             "sit_to_stand",
             "straight_leg_raise",
             "shoulder_extension",
