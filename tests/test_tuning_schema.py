@@ -98,7 +98,9 @@ def test_upgrade_command_rewrites_a_schema1_file(tmp_path, capsys):
         warnings.simplefilter("error", FutureWarning)
         upgraded = load_tuning_file(path)
     shipped = load_tuning_file(tuning_profiles_dir() / "deep_squat.json")
-    assert upgraded.model_copy(update={**CHANGED_SINCE["deep_squat"], "provenance": shipped.provenance}) == shipped
+    assert (
+        upgraded.model_copy(update={**CHANGED_SINCE.get("deep_squat", {}), "provenance": shipped.provenance}) == shipped
+    )
 
 
 def _profile_with_tuning(tmp_path: Path, tuning: dict) -> Path:
