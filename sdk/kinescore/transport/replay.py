@@ -13,7 +13,6 @@ import argparse
 import signal
 import sys
 import threading
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -53,15 +52,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def looped(frames: list, period_s: float, loop: bool) -> Iterator:
     """The frames once, or for ever with each pass's times carried on after the last one's."""
-    from kinescore.sensors.frame import Frame
+    from kinescore.transport.sensor import shifted
 
-    offset = 0.0
+    yield from frames
     span = frames[-1].t - frames[0].t + period_s
-    while True:
-        for frame in frames:
-            yield frame if offset == 0.0 else Frame(frame.t + offset, frame.positions, frame.tracking)
-        if not loop:
-            return
+    offset = span
+    while loop:
+        yield from shifted(frames, offset)
         offset += span
 
 
@@ -69,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
     from kinescore.cli import CliError
     from kinescore.sensors import read_recording
     from kinescore.transport.config import config_from_args, open_session
-    from kinescore.transport.sensor import publish_frames, sensor_publisher
+    from kinescore.transport.sensor import publish_frames, sensor_publisher, wait_for_subscriber
 
     if args.rate is not None and not args.rate > 0:
         raise CliError(f"--rate must be a positive number of frames per second, got {args.rate}")
@@ -86,12 +83,7 @@ def run(args: argparse.Namespace) -> int:
 
     with open_session(config_from_args(args)) as zsession:
         publisher = sensor_publisher(zsession, args.sensor)
-        deadline = time.monotonic() + args.wait
-        # zenoh's stub types matching_status as bool; at run time it is a MatchingStatus.
-        while not publisher.matching_status.matching and time.monotonic() < deadline:  # type: ignore[attr-defined]
-            if stop.wait(0.02):
-                break
-        if not publisher.matching_status.matching:  # type: ignore[attr-defined]
+        if not wait_for_subscriber(publisher, args.wait, stop):
             print(
                 f"kinescore replay: no subscriber on sensor {args.sensor!r} after {args.wait:g} s; publishing anyway",
                 file=sys.stderr,

@@ -29,6 +29,17 @@ def sensor_publisher(zsession: zenoh.Session, sensor_id: str) -> zenoh.Publisher
     )
 
 
+def wait_for_subscriber(publisher: zenoh.Publisher, timeout_s: float, stop: threading.Event | None = None) -> bool:
+    """Wait up to timeout_s (or until `stop` is set) for a subscriber on the publisher's key; whether one came."""
+    deadline = time.monotonic() + timeout_s
+    # zenoh's stub types matching_status as bool; at run time it is a MatchingStatus.
+    while not publisher.matching_status.matching and time.monotonic() < deadline:  # type: ignore[attr-defined]
+        if stop is not None and stop.is_set():
+            break
+        time.sleep(0.01)
+    return bool(publisher.matching_status.matching)  # type: ignore[attr-defined]
+
+
 def publish_frames(
     publisher: zenoh.Publisher,
     frames: Iterable[Frame],
@@ -94,10 +105,7 @@ def run_scripted_sensor(
     frames = scripted_frames(exercise, reps, seed, min_frames)
     with open_session(zenoh_config(mode, connect=[endpoint])) as zsession:  # type: ignore[arg-type]
         publisher = sensor_publisher(zsession, sensor_id)
-        deadline = time.monotonic() + wait_for_subscriber_s
-        # zenoh's stub types matching_status as bool; at run time it is a MatchingStatus.
-        while not publisher.matching_status.matching and time.monotonic() < deadline:  # type: ignore[attr-defined]
-            time.sleep(0.01)
+        wait_for_subscriber(publisher, wait_for_subscriber_s)
         sent = publish_frames(publisher, frames, rate_hz)
         publisher.undeclare()
     if report is not None:
