@@ -22,6 +22,7 @@ from collections import deque
 from kinescore.exercise.events import Cue, Phase, Progress
 from kinescore.exercise.reps import RepetitionDetector
 from kinescore.exercise.schema import Compensation
+from kinescore.exercise.scoring import excursion
 from kinescore.exercise.side_detector import SideDetector
 
 STALL_S = 0.4  # s without a new peak: the movement has stopped going further
@@ -30,14 +31,6 @@ GO_DEEPER_MIN_FRACTION = 0.3  # ... once the movement is clearly one (not a fidg
 SLOW_DOWN_FRACTION = 0.25  # of the tempo: turning back sooner than this after the start is too fast
 HOLD_SETTLE_S = 0.3  # s without a new peak before the phase reads "hold" (not the turn of a quick movement)
 HOLD_BAND_FRACTION = 0.05  # of the target: within this of the peak is holding
-
-
-def _excursion(compensation: Compensation, change: float) -> float:
-    if compensation.direction == "positive":
-        return max(change, 0.0)
-    if compensation.direction == "negative":
-        return max(-change, 0.0)
-    return abs(change)
 
 
 def cue_text(compensation: Compensation) -> str:
@@ -139,7 +132,7 @@ class Feedback:
             if (
                 start is not None
                 and now is not None
-                and _excursion(compensation, now - start) > compensation.threshold_deg
+                and excursion(compensation, now - start) > compensation.threshold_deg
             ):
                 due.append((f"compensation.{compensation.name}", cue_text(compensation)))
         target = exercise.signal_target_deg(side.side)

@@ -12,7 +12,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from kinescore.exercise.events import CompensationPenalty, Score, Side
-from kinescore.exercise.profile import Exercise
+from kinescore.exercise.profile import Compensation, Exercise
 
 # A repetition whose duration is off the target tempo by a factor of (1 + tolerance) · 2 scores 0 on tempo.
 _TEMPO_ZERO_FACTOR = 2.0
@@ -60,6 +60,17 @@ def bilateral_symmetry(rom: Mapping[str, float], exercise: Exercise) -> float | 
     return float(np.mean(parts)) if parts else None
 
 
+def excursion(compensation: Compensation, change: np.ndarray | float) -> float:
+    """How far a compensation's coordinate went the way it must not (deg; 0 if it did not): the largest
+    departure in the compensation's direction of `change`, one value or a series from the repetition's start."""
+    change = np.asarray(change, dtype=float)
+    if compensation.direction == "positive":
+        return float(np.max(change, initial=0.0))
+    if compensation.direction == "negative":
+        return float(np.max(-change, initial=0.0))
+    return float(np.max(np.abs(change), initial=0.0))
+
+
 def compensation_penalties(
     exercise: Exercise, series_deg: Mapping[str, np.ndarray], reference_deg: Mapping[str, float]
 ) -> list[CompensationPenalty]:
@@ -67,18 +78,13 @@ def compensation_penalties(
     penalties = []
     for compensation in exercise.compensations:
         change = np.asarray(series_deg[compensation.coordinate]) - reference_deg[compensation.coordinate]
-        if compensation.direction == "positive":
-            excursion = float(np.max(change, initial=0.0))
-        elif compensation.direction == "negative":
-            excursion = float(np.max(-change, initial=0.0))
-        else:
-            excursion = float(np.max(np.abs(change), initial=0.0))
-        if excursion > compensation.threshold_deg:
+        went = excursion(compensation, change)
+        if went > compensation.threshold_deg:
             penalties.append(
                 CompensationPenalty(
                     name=compensation.name,
                     coordinate=compensation.coordinate,
-                    excursion=round(excursion, 2),
+                    excursion=round(went, 2),
                     threshold=compensation.threshold_deg,
                     points=compensation.penalty,
                 )
