@@ -136,9 +136,14 @@ def _deg(value: float | None) -> str:
 
 
 def partial_reason(rep: RepSummary, exercise: Exercise, summary: SessionSummary) -> str:
-    """Why a repetition was reported and not counted, in words."""
+    """Why a repetition was reported and not counted, in words: the detector's reason (`partial_reason`),
+    with the share of the target reached when it was too small; a summary written before the detector gave
+    its reason is read both ways."""
     if not rep.partial:
         return ""
+    if rep.partial_reason == "interrupted":
+        return "not counted: the recording or tracking ended before the return"
+    either = "" if rep.partial_reason == "too_small" else ", or the movement was interrupted"
     reached = [
         (joint, rep.rom[joint] / target)
         for joint, target in summary.target_rom.items()
@@ -148,9 +153,9 @@ def partial_reason(rep: RepSummary, exercise: Exercise, summary: SessionSummary)
         joint, fraction = min(reached, key=lambda item: item[1])
         return (
             f"not counted: {human_name(joint).lower()} reached {100 * fraction:.0f}% of its target "
-            f"(at least {100 * exercise.partial_fraction:.0f}% counts), or the movement was interrupted"
+            f"(at least {100 * exercise.partial_fraction:.0f}% counts){either}"
         )
-    return "not counted: the movement was too small or interrupted"
+    return f"not counted: the movement was too small{either}"
 
 
 def score_reasons(score: Score, exercise: Exercise) -> str:
