@@ -9,8 +9,8 @@ in the model frame (X forward, Y up, Z right):
 
 The per-session offset of all 15 centres is one real repetition's, drawn whole from the calibration's
 `session_offsets_m` (the offsets of a knee and its ankle go together in real recordings; drawn apart,
-they bent scripted standing knees far more than real ones are). A calibration without that table
-draws offset_mean + offset_sd * N(0, 1) per joint.
+they bent scripted standing knees far more than real ones are); kinescore.reference.kinect_preset
+always writes that table.
 
 pose(t) comes from the noiseless joints: the knee flexion of a planted leg for hip, knee and ankle
 (a lifted leg counts as straight: its errors are not modelled), the arm's elevation for shoulder,
@@ -57,20 +57,15 @@ def calibration(name: str) -> dict:
 
 
 def session_offset(name: str, rng: np.random.Generator) -> np.ndarray:
-    """(15, 3) model-frame offsets of one scripted session: a real repetition's, or per-joint draws."""
+    """(15, 3) model-frame offsets of one scripted session: one real repetition's, all centres together."""
     offsets = _calibration_file(name).get("session_offsets_m")
-    if offsets:
-        drawn = offsets[int(rng.integers(len(offsets)))]
-        return np.array([drawn[joint] for joint in MODEL_JOINT_CENTRES])
-    table = calibration(name)
-    draws = rng.standard_normal((len(MODEL_JOINT_CENTRES), 3))
-    pelvis = draws[MODEL_JOINT_CENTRES.index("SpineBase")]  # the pelvis moves as one
-    return np.array(
-        [
-            np.asarray(table[j]["offset_mean_m"]) + np.asarray(table[j]["offset_sd_m"]) * (pelvis if j in PELVIS else d)
-            for j, d in zip(MODEL_JOINT_CENTRES, draws, strict=True)
-        ]
-    )
+    if not offsets:
+        raise ValueError(
+            f"Kinect error calibration {name!r} has no session_offsets_m table: rewrite it with "
+            "python -m kinescore.reference.kinect_preset"
+        )
+    drawn = offsets[int(rng.integers(len(offsets)))]
+    return np.array([drawn[joint] for joint in MODEL_JOINT_CENTRES])
 
 
 def centre_errors(name: str, observed_camera: np.ndarray, dt: float, rng: np.random.Generator) -> np.ndarray:
