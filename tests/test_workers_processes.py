@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -26,10 +27,11 @@ import zenoh
 
 from kinescore import messages as msg
 from kinescore.session import Session
-from kinescore.transport import keys, loopback_endpoint, open_session, zenoh_config
-from kinescore.transport.client import query_json, start_session, stop_session
+from kinescore.transport import free_port, keys, loopback_endpoint, open_session, zenoh_config
+from kinescore.transport.client import ControlRefused, Inbox, query_json, start_session, stop_session
 from kinescore.transport.cluster import place
-from kinescore.transport.sensor import cached_sensor_publisher, publish_frames, scripted_frames
+from kinescore.transport.deployment import SERVICE_CONFIG, Client, Deployment, make_deployment
+from kinescore.transport.sensor import cached_sensor_publisher, publish_frames, scripted_frames, sensor_publisher
 
 pytestmark = pytest.mark.service
 ROUTER_CONFIG = Path(__file__).parents[1] / "deploy" / "zenohd.json5"
@@ -38,13 +40,21 @@ ROUTER_CONFIG = Path(__file__).parents[1] / "deploy" / "zenohd.json5"
 class Workers:
     """`kinescore serve --workers N` in a child process (its own process group, so that nothing outlives it)."""
 
-    def __init__(self, tmp_path: Path, count: int, prefix: str, router: str | None = None) -> None:
-        """router: a Zenoh router's endpoint to connect the workers to; None: the launcher is the router."""
-        self.endpoint = router or loopback_endpoint()
+    def __init__(
+        self, tmp_path: Path, count: int, prefix: str, router: str | None = None, secure: Path | None = None
+    ) -> None:
+        """router: a Zenoh router's endpoint to connect the workers to; None: the launcher is the router
+        (with `secure`, a deployment's: its TLS endpoint, mTLS and ACL)."""
         self.ids = [f"{prefix}-{i}" for i in range(count)]
         self.stderr_path = tmp_path / f"workers-{prefix}.err"
         command = [sys.executable, "-m", "kinescore", "serve", "--workers", str(count), "--worker-id", prefix]
-        command += ["--connect" if router else "--listen", self.endpoint, "--log", str(tmp_path / "sessions.jsonl")]
+        if secure is not None:
+            self.endpoint = json.loads((secure / SERVICE_CONFIG).read_text())["listen"]["endpoints"][0]
+            command += ["--secure", str(secure)]
+        else:
+            self.endpoint = router or loopback_endpoint()
+            command += ["--connect" if router else "--listen", self.endpoint]
+        command += ["--log", str(tmp_path / "sessions.jsonl")]
         command += ["--max-sessions-per-client", "500", "--idle-timeout", "0"]
         with self.stderr_path.open("w") as stderr:
             self.process = subprocess.Popen(
@@ -206,3 +216,46 @@ def test_kill_9_of_a_worker_moves_its_sessions_within_2_s_and_loses_no_repetitio
     assert all(isinstance(s, msg.SummaryMessage) and s.state == "finished" for s in summaries.values())
     assert workers.terminate() == 0
     router.close()
+
+
+@pytest.mark.skipif(shutil.which("openssl") is None, reason="making certificates needs openssl")
+def test_secure_workers_serve_games_through_the_acl(tmp_path: Path, launched: list[Workers]) -> None:
+    # `serve --workers 2 --secure DIR`: the launcher is the deployment's TLS router with its ACL; each
+    # worker connects to it with the service's own certificate. A game reaches its sessions on either
+    # worker and no other game's, as with one secure service (tests/test_security_mtls.py).
+    deployment = Deployment(
+        clients=(
+            Client("game-1", "game", sensors=("kinect-1", "kinect-3")),
+            Client("game-2", "game", sensors=("kinect-2",)),
+            Client("kinect-1", "sensor"),
+            Client("admin", "admin"),
+        ),
+        port=free_port(),
+    )
+    directory = make_deployment(tmp_path / "deployment", deployment)
+    workers = Workers(tmp_path, 2, "sec", secure=directory)
+    launched.append(workers)
+
+    def client(name: str) -> zenoh.Session:
+        return open_session(zenoh_config(None, config_file=directory / "clients" / f"{name}.json5"))
+
+    with client("game-1") as game, client("game-2") as intruder, client("kinect-1") as sensor, client("admin") as ops:
+        wait_for_workers(workers, ops)  # the workers' tokens and load queryables pass the ACL
+        reply = start_session(game, owner="game-1", sensor_id="kinect-1", exercise="deep_squat")
+        other = start_session(game, owner="game-1", sensor_id="kinect-3", exercise="deep_squat")
+        assert reply.session_id.startswith("game-1.") and other.session_id.startswith("game-1.")
+        loads = workers.loads(ops)
+        print(f"\nsecure workers: sessions per worker { ({w: b['sessions'] for w, b in loads.items()}) }")
+        assert sum(b["sessions"] for b in loads.values()) == 2
+        reps = Inbox(game, keys.SESSION_REP.format(session_id=reply.session_id))
+        frames = scripted_frames("deep_squat", reps=1, seed=4)
+        publish_frames(sensor_publisher(sensor, "kinect-1"), frames, rate_hz=40)  # under --secure's 60 Hz cap
+        assert reps.wait_for(1, 20.0), "the game received no repetition of its session on a secure worker"
+        with pytest.raises(ControlRefused, match="forbidden"):  # a worker still checks whose sensor it is
+            start_session(intruder, owner="game-2", sensor_id="kinect-1", exercise="deep_squat")
+        with pytest.raises(TimeoutError):  # the router's ACL drops a query on another game's control key
+            stop_session(intruder, reply.session_id, owner="game-1", timeout_s=1.5)
+        final = stop_session(game, reply.session_id, owner="game-1")
+        assert final.state == "finished" and final.counted == 1 and final.frames == len(frames)
+        stop_session(game, other.session_id, owner="game-1")
+    assert workers.terminate() == 0

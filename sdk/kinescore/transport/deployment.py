@@ -31,6 +31,7 @@ ROLES: tuple[Role, ...] = ("sensor", "game", "therapist", "admin")
 SERVICE_NAME = "kinescore-service"
 DEPLOYMENT_FILE = "deployment.json"
 SERVICE_CONFIG = "service.json5"
+WORKER_CONFIG = "worker.json5"  # `serve --workers N --secure DIR`: each worker's connection to the router
 DEFAULT_PORT = 7447
 CERT_DAYS = 365
 _NAME = re.compile(r"[A-Za-z0-9_\-]{1,32}")
@@ -125,6 +126,11 @@ def load_deployment(directory: str | Path) -> Deployment:
 # ------------------------------------------------------------------------------------------- ACL
 
 
+# Every message kind the ACL knows.
+_EVERY_MESSAGE = ["put", "delete", "declare_subscriber", "query", "declare_queryable", "reply", "liveliness_token"]
+_EVERY_MESSAGE += ["liveliness_query", "declare_liveliness_subscriber"]
+
+
 def _session_keys(owner: str) -> str:
     """Every key of `owner`'s sessions: their ids are `owner.<something>` (one chunk)."""
     return f"{keys.ROOT}/session/{owner}.$*"
@@ -136,10 +142,9 @@ def role_rules(client: Client) -> list[tuple[str, list[str], list[str]]]:
     Flows are the service's view: ingress is what the client sends, egress what it receives.
     """
     name = client.name
-    if client.role == "admin":
-        everything = ["put", "delete", "declare_subscriber", "query", "declare_queryable", "liveliness_token"]
-        everything += ["liveliness_query", "declare_liveliness_subscriber"]
-        return [("ingress", everything, [f"{keys.ROOT}/**"]), ("egress", everything + ["reply"], [f"{keys.ROOT}/**"])]
+    if client.role == "admin":  # everything under kinescore/ but answering queries (the service's part)
+        everything = [m for m in _EVERY_MESSAGE if m != "reply"]
+        return [("ingress", everything, [f"{keys.ROOT}/**"]), ("egress", _EVERY_MESSAGE, [f"{keys.ROOT}/**"])]
     if client.role == "sensor":
         # The service's subscription declared to the sensor: a client sends a put only where it knows of one.
         return [("ingress", ["put"], [keys.sensor_key(name)]), ("egress", ["declare_subscriber"], [keys.ALL_SENSORS])]
@@ -160,19 +165,31 @@ def role_rules(client: Client) -> list[tuple[str, list[str], list[str]]]:
     return [("ingress", ["query"], summaries), ("egress", ["reply"], summaries)]
 
 
+# The service's own certificate on a link into the router: a worker of `serve --workers N --secure`.
+# A worker is the service split over processes (it declares the control queryables and answers them,
+# subscribes to the sensors, publishes every session's keys, holds a worker token, puts and reads
+# checkpoints, hands starts to other workers), so it may do all of that under kinescore/ in both
+# directions; only the holder of the service's key can be one.
+WORKER_RULES: list[tuple[str, list[str], list[str]]] = [
+    (flow, _EVERY_MESSAGE, [f"{keys.ROOT}/**"]) for flow in ("ingress", "egress")
+]
+
+
 def access_control(deployment: Deployment) -> dict[str, Any]:
-    """The Zenoh `access_control` section: default deny, one subject and one policy per client."""
+    """The Zenoh `access_control` section: default deny, one subject and one policy per client, and the
+    service's own certificate (its workers) with a worker's rights."""
     rules, subjects, policies = [], [], []
-    for client in deployment.clients:
-        subjects.append({"id": f"cn-{client.name}", "cert_common_names": [client.name]})
+    granted = [(client.name, role_rules(client)) for client in deployment.clients] + [(SERVICE_NAME, WORKER_RULES)]
+    for name, allowed in granted:
+        subjects.append({"id": f"cn-{name}", "cert_common_names": [name]})
         rule_ids = []
-        for index, (flow, messages, key_exprs) in enumerate(role_rules(client)):
-            rule_id = f"{client.name}-{index}"
+        for index, (flow, messages, key_exprs) in enumerate(allowed):
+            rule_id = f"{name}-{index}"
             rules.append(
                 {"id": rule_id, "messages": messages, "flows": [flow], "permission": "allow", "key_exprs": key_exprs}
             )
             rule_ids.append(rule_id)
-        policies.append({"id": f"policy-{client.name}", "rules": rule_ids, "subjects": [f"cn-{client.name}"]})
+        policies.append({"id": f"policy-{name}", "rules": rule_ids, "subjects": [f"cn-{name}"]})
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}
 
 
@@ -210,6 +227,17 @@ def client_config(deployment: Deployment, directory: Path, name: str, endpoint: 
     }
     connect = [endpoint or f"tls/{deployment.host}:{deployment.port}"]
     return _zenoh_config("client", {"connect": connect}, directory, tls)
+
+
+def worker_config(directory: Path, endpoint: str) -> dict[str, Any]:
+    """A worker's Zenoh configuration: client mode, the service's own certificate, the router's endpoint."""
+    tls = {
+        "connect_private_key": str(directory / f"{SERVICE_NAME}.key"),
+        "connect_certificate": str(directory / f"{SERVICE_NAME}.pem"),
+        "enable_mtls": True,
+        "verify_name_on_connect": True,
+    }
+    return _zenoh_config("client", {"connect": [endpoint]}, directory, tls)
 
 
 # ----------------------------------------------------------------------------------- certificates
@@ -263,6 +291,8 @@ def make_deployment(
         (directory / "clients" / f"{client.name}.json5").write_text(json.dumps(config, indent=2) + "\n")
     (directory / DEPLOYMENT_FILE).write_text(json.dumps(deployment.to_json(), indent=2) + "\n")
     (directory / SERVICE_CONFIG).write_text(json.dumps(service_config(deployment, directory), indent=2) + "\n")
+    worker = worker_config(directory, f"tls/{deployment.host}:{deployment.port}")
+    (directory / WORKER_CONFIG).write_text(json.dumps(worker, indent=2) + "\n")
     return directory
 
 

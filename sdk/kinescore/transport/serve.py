@@ -191,16 +191,23 @@ def limits_from_args(args: argparse.Namespace) -> Limits:
 def checked_config(args: argparse.Namespace) -> tuple[zenoh.Config, Any]:
     """The Zenoh config (the deployment's with --secure), its endpoints checked; and the deployment, if any."""
     from kinescore.cli import CliError
-    from kinescore.transport.deployment import SERVICE_CONFIG, load_deployment
+    from kinescore.transport.deployment import SERVICE_CONFIG, WORKER_CONFIG, load_deployment
 
     deployment = None
     if args.secure is not None:
+        # A worker of `serve --workers N --secure DIR` is a client of the router with the service's own
+        # certificate (DIR/worker.json5); a lone secure service is the router (DIR/service.json5).
+        worker = args.mode == "client" and args.connect
+        own = WORKER_CONFIG if worker else SERVICE_CONFIG
         if args.config is not None:
-            raise CliError("--secure DIR brings its own Zenoh config (DIR/service.json5): leave --config out")
-        args.config = str(args.secure / SERVICE_CONFIG)
+            raise CliError(f"--secure DIR brings its own Zenoh config (DIR/{own}): leave --config out")
+        args.config = str(args.secure / own)
         deployment = load_deployment(args.secure)  # a ValueError names the file
-        if args.mode not in (None, "router"):
-            raise CliError("--secure runs the service as a Zenoh router (clients connect to it): leave --mode out")
+        if args.mode not in (None, "router") and not worker:
+            raise CliError(
+                "--secure runs the service as a Zenoh router (clients connect to it): leave --mode out "
+                "(a worker of another secure service: --mode client --connect ROUTER)"
+            )
     config = config_from_args(args)
     listen = _endpoints(config, "listen")
     if not listen and not _endpoints(config, "connect") and args.config is None:
@@ -210,10 +217,9 @@ def checked_config(args: argparse.Namespace) -> tuple[zenoh.Config, Any]:
     scouting = args.scouting or (args.config is not None and _json(config, "scouting/multicast/enabled") is True)
     config.insert_json5("scouting/multicast/enabled", json.dumps(scouting))
     if deployment is not None:
-        if (
-            _json(config, "access_control/enabled") is not True
-            or _json(config, "transport/link/tls/enable_mtls") is not True
-        ):
+        # The router checks access; a worker's link to it must be mutual TLS.
+        checked = () if args.mode == "client" else ("access_control/enabled",)
+        if any(_json(config, key) is not True for key in (*checked, "transport/link/tls/enable_mtls")):
             raise CliError(
                 f"{args.config}: --secure needs access_control and mTLS enabled (`kinescore certs` writes both)"
             )

@@ -45,6 +45,8 @@ def worker_command(args: argparse.Namespace, worker_id: str, routers: list[str],
     command = [sys.executable, "-m", "kinescore", "serve", "--mode", "client"]
     for router in routers:
         command += ["--connect", router]
+    if args.secure is not None:  # the router's ACL lets the service's certificate do a worker's work
+        command += ["--secure", str(args.secure)]
     command += ["--worker-id", worker_id, "--threads", str(args.threads)]
     command += ["--no-log"] if log_path is None else ["--log", str(log_path)]
     if args.frame_rate is not None:
@@ -120,8 +122,6 @@ def run_workers(args: argparse.Namespace) -> int:
 
     if args.workers < 1:
         raise CliError(f"--workers must be at least 1, got {args.workers}")
-    if args.secure is not None:
-        raise CliError("--workers does not run under --secure yet: run secure workers one by one (docs/deployment.md)")
     if args.sensor is not None:
         raise CliError("--sensor starts a session in one process: leave it out with --workers")
     if args.mode not in (None, "router"):
