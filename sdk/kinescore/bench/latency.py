@@ -9,6 +9,11 @@ sensors and the game: it publishes scripted frames at 30 Hz and subscribes to th
   latency over the level's last quarter is under `--behind-ms` (default 100 ms, 3 frames): the service
   keeps up rather than building a backlog. Spikes that recover (several sessions re-initialising their
   filter at once) show in p99 and max, which are reported too. The highest sustained level is reported.
+  Each level also has the service's own cost, read from /proc over its process tree (the router and
+  its workers under --workers): `service_cpu_us_per_frame`, the CPU time the service spent while the
+  level's measured frames went through, over those frames (decoding, filter, detector, Zenoh, idle
+  polling: a worker's whole per-frame cost); `service_rss_mb` after the level and
+  `rss_mb_per_session`, its growth since the first level, over the sessions added since.
 - with `--workers N`, the ramp again against `kinescore serve --workers 1` and `--workers N` (worker
   processes behind a router, docs/deployment.md): max_sessions_30hz for one worker and for N.
 Figures are printed, not asserted: they depend on the machine and on everything else running on it.
@@ -21,6 +26,7 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -40,6 +46,26 @@ STAGGER = 37  # frames between the starting points of two sensors' replays ...
 STAGGER_SPAN = 600  # ... within the first 20 s of the scripted stream
 
 
+def process_tree_usage(pid: int) -> tuple[float, int]:
+    """(CPU seconds, resident bytes) of process `pid` and all its descendants, from /proc (Linux)."""
+    ticks = os.sysconf("SC_CLK_TCK")
+    cpu_s, rss = 0.0, 0
+    pending = [pid]
+    while pending:
+        current = pending.pop()
+        try:
+            stat = Path(f"/proc/{current}/stat").read_text(encoding="ascii")
+            fields = stat[stat.rindex(")") + 2 :].split()  # after "pid (comm) ": state is field 3
+            cpu_s += (int(fields[11]) + int(fields[12])) / ticks  # utime, stime
+            rss += int(fields[21]) * os.sysconf("SC_PAGE_SIZE")
+            for task in os.listdir(f"/proc/{current}/task"):
+                children = Path(f"/proc/{current}/task/{task}/children").read_text(encoding="ascii")
+                pending.extend(int(child) for child in children.split())
+        except (FileNotFoundError, ProcessLookupError, ValueError):  # it ended meanwhile
+            continue
+    return cpu_s, rss
+
+
 class ServiceProcess:
     """`kinescore serve` in a child process, listening on a free loopback port; ended by SIGTERM."""
 
@@ -50,6 +76,7 @@ class ServiceProcess:
         # from this one client) must not be what stops the ramp.
         command += ["--max-sessions", "1000000", "--max-sessions-per-client", "1000000"]
         self.process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+        self.pid = self.process.pid
         for line in self.process.stdout or ():
             if line.startswith("kinescore serve: ready"):  # not a worker's own line (`[id] ...`) under --workers
                 break
@@ -164,7 +191,9 @@ def bench_latency(
                 result["latency"]["frames_pushed"] = summary.frames
                 _say(log, f"one session: {result['latency']}")
             if workers is None:  # with workers, the ramps below (`--workers 1` is this one behind a router)
-                result.update(_ramp(zsession, probe, payloads, ramp, level_frames, rate_hz, behind_ms, log))
+                result.update(
+                    _ramp(zsession, probe, payloads, ramp, level_frames, rate_hz, behind_ms, log, service.pid)
+                )
     finally:
         result["service_exit_code"] = service.stop()
     if workers is not None:
@@ -177,7 +206,8 @@ def bench_latency(
                 with open_session(zenoh_config("peer", connect=[cluster.endpoint])) as zsession:
                     _say(log, f"--workers {count}:")
                     probe = LatencyProbe(zsession)
-                    figures.update(_ramp(zsession, probe, payloads, ramp, level_frames, rate_hz, behind_ms, log))
+                    ramped = _ramp(zsession, probe, payloads, ramp, level_frames, rate_hz, behind_ms, log, cluster.pid)
+                    figures.update(ramped)
             finally:
                 figures["service_exit_code"] = cluster.stop()
                 result["workers"][str(count)] = figures
@@ -194,11 +224,13 @@ def _ramp(
     rate_hz: float,
     behind_ms: float,
     log: Any,
+    service_pid: int,
 ) -> dict[str, Any]:
     """Sessions ramped up level by level (the module's doc) until the service falls behind."""
     levels = []
     sustained = 0
     running: dict[str, str] = {}
+    first_level_rss: tuple[int, int] | None = None  # (sessions, service RSS) after the first level
     for number, level in enumerate(ramp):
         while len(running) < level:
             sensor = f"bench-{len(running) + 1}"
@@ -211,9 +243,18 @@ def _ramp(
         # (a full kinematic fit, tens of ms), so many sessions starting at once queue up once.
         warm_up = int(rate_hz)
         _stream(zsession, probe, running, [stream[:warm_up] for stream in streams], rate_hz)
+        cpu_before, _ = process_tree_usage(service_pid)
         sent = _stream(zsession, probe, running, [stream[warm_up:] for stream in streams], rate_hz)
         time.sleep(1.0)  # what arrives later than this is behind anyway
+        cpu_after, rss = process_tree_usage(service_pid)
         figures = _summary(*probe.latencies_ms(sent))
+        figures["service_cpu_us_per_frame"] = round((cpu_after - cpu_before) / max(len(sent), 1) * 1e6, 1)
+        figures["service_rss_mb"] = round(rss / 1e6, 1)
+        if first_level_rss is None:
+            first_level_rss = (len(running), rss)
+        elif len(running) > first_level_rss[0]:
+            added = len(running) - first_level_rss[0]
+            figures["rss_mb_per_session"] = round((rss - first_level_rss[1]) / added / 1e6, 3)
         final_quarter, _ = probe.latencies_ms(sent[-len(sent) // 4 :])
         figures["final_p50_ms"] = round(float(np.median(final_quarter)), 2) if final_quarter.size else None
         ok = figures["not_received"] == 0 and (figures["final_p50_ms"] or 0.0) <= behind_ms

@@ -1,0 +1,39 @@
+"""bench latency's service figures: the CPU time and resident memory of a process and its descendants."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from kinescore.bench.latency import process_tree_usage
+
+# A child that starts a grandchild; the grandchild holds 64 MB (touched) and burns CPU, then waits.
+GRANDCHILD = (
+    "import time\n"
+    "block = bytearray(64_000_000)\n"
+    "end = time.process_time() + 0.3\n"
+    "while time.process_time() < end: pass\n"
+    "print('ready', flush=True)\n"
+    "time.sleep(30)\n"
+)
+CHILD = f"import subprocess, sys\np = subprocess.Popen([sys.executable, '-c', {GRANDCHILD!r}])\np.wait()\n"
+
+
+def test_the_usage_of_a_process_tree_counts_its_grandchildren() -> None:
+    child = subprocess.Popen([sys.executable, "-c", CHILD], start_new_session=True)
+    try:
+        deadline = time.monotonic() + 30.0
+        cpu_s, rss = process_tree_usage(child.pid)
+        while (cpu_s < 0.3 or rss < 64_000_000) and time.monotonic() < deadline:
+            time.sleep(0.1)
+            cpu_s, rss = process_tree_usage(child.pid)
+        assert cpu_s >= 0.3  # the grandchild's busy loop
+        assert rss >= 64_000_000  # the grandchild's block: not the child's own few MB
+    finally:
+        os.killpg(child.pid, signal.SIGKILL)  # the grandchild too
+        child.wait()
+    # A process that is gone has no usage (no error: a worker may end between two reads).
+    assert process_tree_usage(child.pid) == (0.0, 0)
