@@ -1,5 +1,5 @@
-"""`kinescore serve --workers N` as processes on loopback (issue 13): placement over 3 workers, and
-kill -9 of a worker in the middle of 20 sessions.
+"""`kinescore serve --workers N` as processes on loopback (issue 13): placement over 3 workers; kill -9
+of a worker in the middle of 20 sessions, and SIGUSR1 (the worker hands its sessions over); secure workers.
 
 In the placement test the launcher is the Zenoh router; in the failover test the router is opened
 from deploy/zenohd.json5 and the launcher only starts the workers (`--connect`, as with a zenohd).
@@ -143,8 +143,9 @@ class Received:
             return [(t, m) for t, k, m in self.items if k == kind and m.get("session_id", session_id) == session_id]
 
 
-def test_kill_9_of_a_worker_moves_its_sessions_within_2_s_and_loses_no_repetition(
-    tmp_path: Path, launched: list[Workers]
+@pytest.mark.parametrize("how", [signal.SIGKILL, signal.SIGUSR1], ids=["kill -9", "SIGUSR1, a handover"])
+def test_a_worker_that_dies_or_hands_over_moves_its_sessions_within_2_s_and_loses_no_repetition(
+    tmp_path: Path, launched: list[Workers], how: signal.Signals
 ) -> None:
     # The router a deployment runs (deploy/zenohd.json5, as zenohd would), the workers connected to it.
     endpoint = loopback_endpoint()
@@ -175,7 +176,7 @@ def test_kill_9_of_a_worker_moves_its_sessions_within_2_s_and_loses_no_repetitio
             thread.start()
         time.sleep(6.0)  # a repetition or two into every session
         counted_before = {i: len(received.of("rep", i)) for i in moved_ids}
-        os.kill(loads[victim]["pid"], signal.SIGKILL)
+        os.kill(loads[victim]["pid"], how)
         killed_at = time.monotonic()
         for thread in threads:
             thread.join()
@@ -191,7 +192,7 @@ def test_kill_9_of_a_worker_moves_its_sessions_within_2_s_and_loses_no_repetitio
         later = [t for t, _ in received.of("frame", session_id) if t > moves[0][0]]
         resumed_after[session_id] = later[0] - killed_at
     print(
-        f"\nkill -9 of {victim} ({len(moved_ids)} of 20 sessions): session_moved after "
+        f"\n{how.name} to {victim} ({len(moved_ids)} of 20 sessions): session_moved after "
         f"{min(moved_after.values()):.2f}-{max(moved_after.values()):.2f} s, first frame result after "
         f"{min(resumed_after.values()):.2f}-{max(resumed_after.values()):.2f} s; reps counted before the kill "
         f"{sum(counted_before.values())}"

@@ -1,7 +1,8 @@
 """`kinescore serve`: the long-running live scoring service on Zenoh (see docs/protocol.md).
 
 Sessions are started by `kinescore/control/start` queries (or one with `--sensor ID --exercise ID`);
-SIGINT/SIGTERM finish every session (final summaries published and logged) and close Zenoh.
+SIGINT/SIGTERM finish every session (final summaries published and logged) and close Zenoh; SIGUSR1
+stops a worker leaving its running sessions to the other workers, if any (docs/deployment.md).
 Every `serve` is a worker (`--worker-id`); workers on one Zenoh network share the sessions, and
 `--workers N` starts N of them behind a router in this process (workers.py, docs/deployment.md).
 
@@ -28,6 +29,8 @@ from kinescore.transport.config import FRAME_THREADS, add_zenoh_arguments, confi
 from kinescore.transport.limits import NOMINAL_FRAME_RATE_HZ, Limits
 
 DEFAULT_LISTEN = "tcp/127.0.0.1:7447"
+# SIGUSR1: stop, leaving the running sessions to the other workers (SIGINT/SIGTERM finish them).
+HAND_OVER_SIGNAL = signal.SIGUSR1
 LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "[::1]", "::1")
 
 
@@ -133,9 +136,15 @@ def run(args: argparse.Namespace) -> int:
     log_path = None if args.no_log else (args.log or default_log_path())
     limits = limits_from_args(args)
     config, deployment = checked_config(args)
-    stop = threading.Event()
+    stop, hand_over = threading.Event(), threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
+
+    def leave_sessions_to_others(*_: object) -> None:
+        hand_over.set()
+        stop.set()
+
+    signal.signal(HAND_OVER_SIGNAL, leave_sessions_to_others)
 
     # Sessions run one after the other on the frame thread: BLAS threads of their own would only fight over the cores.
     threadpool_limits(1)
@@ -165,9 +174,11 @@ def run(args: argparse.Namespace) -> int:
         while not stop.wait(0.1):
             pass
     finally:
-        summaries = service.close()
+        running = len(service.sessions())
+        summaries = service.close(hand_over=hand_over.is_set())
         zsession.close()
-    print(f"kinescore serve: stopped; {len(summaries)} session(s) finished at shutdown", flush=True)
+    handed = f"; {running - len(summaries)} handed over to other workers" if hand_over.is_set() else ""
+    print(f"kinescore serve: stopped; {len(summaries)} session(s) finished at shutdown{handed}", flush=True)
     return 0
 
 

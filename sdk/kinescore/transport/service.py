@@ -252,8 +252,15 @@ class Service:
         with self._lock:
             return session_id in self._running or session_id in self._finished
 
-    def close(self, drain_s: float = 0.5) -> list[msg.SummaryMessage]:
+    def close(self, drain_s: float = 0.5, hand_over: bool = False) -> list[msg.SummaryMessage]:
         """Stop taking frames, let queued ones through (up to drain_s), finish every session, leave. Idempotent.
+
+        hand_over: if other workers are alive, leave the running sessions to them instead of finishing
+        them (a worker stopped for maintenance or an upgrade): this worker's token goes and the others
+        take the sessions over as after a crash (cluster.py), each from its last checkpoint, made at its
+        last repetition's end (a checkpoint made now, in the middle of a repetition, would cut that
+        repetition in two: the taker counts afresh from the checkpoint); the frames since come from the
+        sensors' caches. Returns the summaries of the sessions finished here (none when all were handed over).
 
         The sessions' publishers and tokens are left to the Zenoh session's close (undeclaring them one by
         one took ~2 ms a session: 500 sessions made SIGTERM take 5.6 s).
@@ -267,9 +274,13 @@ class Service:
         with self._lock:
             running = list(self._running.values())  # with those a takeover registered meanwhile
         summaries = []
-        for live in running:
-            with live.lock:
-                summaries.append(self.finalise(live, reason="shutdown", undeclare=False))
+        handing_over = hand_over and any(w != self.worker_id for w in self.cluster.workers)
+        if handing_over:
+            log.info("%d running sessions left to the other workers", len(running))
+        else:
+            for live in running:
+                with live.lock:
+                    summaries.append(self.finalise(live, reason="shutdown", undeclare=False))
         self.cluster.close()  # after the sessions' last checkpoints: no survivor takes a finished one over
         for queryable in self._queryables:
             queryable.undeclare()

@@ -6,7 +6,8 @@ names a router already running (a `zenohd`): then the workers connect there and 
 watches them. Each worker is `kinescore serve --mode client --connect ROUTER --worker-id ID-i` with
 the same limits and its own log (`sessions-ID-i.jsonl` beside `--log`). A worker that dies is
 started again after `RESTART_AFTER_S` (its sessions have moved to the others meanwhile: cluster.py);
-SIGINT/SIGTERM stop every worker (each finishes its sessions) and then the router.
+so is one stopped with SIGUSR1 (it hands its sessions over first: a rolling restart, one worker at a
+time). SIGINT/SIGTERM stop every worker (each finishes its sessions) and then the router.
 """
 
 from __future__ import annotations
@@ -98,7 +99,12 @@ class Worker:
             code = process.wait()
             if self.stopping:
                 return
-            log.error("worker %s exited with %s: starting it again in %.0f s", self.worker_id, code, RESTART_AFTER_S)
+            if code == 0:  # it was told to hand its sessions over and go (SIGUSR1): a rolling restart
+                log.info("worker %s stopped: starting it again in %.0f s", self.worker_id, RESTART_AFTER_S)
+            else:
+                log.error(
+                    "worker %s exited with %s: starting it again in %.0f s", self.worker_id, code, RESTART_AFTER_S
+                )
             self.restarts += 1
             time.sleep(RESTART_AFTER_S)
 
