@@ -35,8 +35,23 @@ def test_bench_speed_reports_both_filters_per_frame(capsys: pytest.CaptureFixtur
     )
 
 
+def test_bench_speed_with_sessions_reports_a_workers_work_per_frame(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "speed", "--frames", "20", "--sessions", "2", "--json"]) == 0
+    worker = json.loads(capsys.readouterr().out)["worker"]
+    assert (worker["sessions"], worker["exercise"]) == (2, "deep_squat")
+    parts = ("decode_us", "filter_step_us", "session_rest_us", "encode_us")
+    assert all(worker[part] > 0 for part in parts)
+    assert sum(worker[part] for part in parts) == pytest.approx(worker["cpu_us_per_frame"], abs=0.3)  # rounding
+    assert worker["filter_step_one_session_us"] > 0
+
+
 @pytest.mark.parametrize(
-    ("argv", "named"), [(["speed", "--frames", "0"], "--frames"), (["latency", "--ramp", "a"], "--ramp")]
+    ("argv", "named"),
+    [
+        (["speed", "--frames", "0"], "--frames"),
+        (["speed", "--sessions", "-1"], "--sessions"),
+        (["latency", "--ramp", "a"], "--ramp"),
+    ],
 )
 def test_a_bad_bench_option_is_one_clear_line(capsys: pytest.CaptureFixture[str], argv: list[str], named: str) -> None:
     assert main(["bench", *argv]) == 2

@@ -33,6 +33,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     speed = which.add_parser("speed", help="one CEKF step vs filterpy's EKF step (µs per frame)")
     _json_flag(speed)
     speed.add_argument("--frames", type=int, default=3000, help="frames to time (default 3000)")
+    speed.add_argument(
+        "--sessions",
+        type=int,
+        default=0,
+        help="also a worker's whole per-frame work on this many sessions stepped in turn (bench_worker)",
+    )
     _variant(speed)
     speed.set_defaults(func=_speed)
 
@@ -131,7 +137,14 @@ def _speed(args: argparse.Namespace) -> int:
 
     if args.frames < 1:
         raise ValueError(f"--frames must be positive, got {args.frames}")
-    _print(bench_speed(args.frames, _default_variant(args.variant)), args.json)
+    if args.sessions < 0:
+        raise ValueError(f"--sessions must be 0 (off) or positive, got {args.sessions}")
+    result: dict = bench_speed(args.frames, _default_variant(args.variant))
+    if args.sessions:
+        from kinescore.bench.speed import bench_worker
+
+        result["worker"] = bench_worker(args.sessions)
+    _print(result, args.json)
     return 0
 
 

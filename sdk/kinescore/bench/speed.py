@@ -6,19 +6,35 @@ one core with single-threaded BLAS; in the same run, the same predict + update d
 ExtendedKalmanFilter with the same F, Q, R, H and h (dense algebra, no constraints): F and Q rebuilt
 from each frame's Δt, H from the model's Jacobian and h from its forward kinematics, as a filterpy
 user would write it.
+
+With `--sessions N`, also a worker's whole per-frame work outside Zenoh (`bench_worker`): N live
+sessions of one exercise profile stepped in turn, as a worker's frame thread steps them, each frame
+decoded from its sensor message, pushed through its Session (the profile's filter with its priors,
+the repetition detector, the feedback) and its frame result encoded. CPU time per frame, split into
+decoding, the filter step, the rest of the Session and encoding; and the filter step of the same
+profile on one session alone, for comparison (N sessions' covariances do not fit in a core's cache).
 """
 
 from __future__ import annotations
 
 import os
 import time
+from typing import Any
 
 import numpy as np
 
+from kinescore import messages
 from kinescore.filter.cekf import ConstrainedEKF
+from kinescore.filter.records import FilterOutput
 from kinescore.model import DEFAULT_VARIANT, BodyModel
 from kinescore.sensors import TrackingState, recording_measurement
+from kinescore.session import Session
 from kinescore.synth import synthesize
+from kinescore.transport.sensor import scripted_frames
+
+WORKER_EXERCISE = "deep_squat"
+WORKER_WARM_FRAMES = 40  # each session's first frames, not timed: its filter starts (a one-frame fit)
+WORKER_STAGGER = 37  # frames between two sessions' starting points in the script (as bench latency's sensors)
 
 
 def _median_us(samples: list[float]) -> float:
@@ -94,5 +110,74 @@ def bench_speed(n_frames: int = 3000, variant: str = DEFAULT_VARIANT, seed: int 
         "input": source,
         "variant": variant,
         "n_state": cekf.n_state,
+        "load_average_1min": round(os.getloadavg()[0], 2),
+    }
+
+
+class _TimedStep:
+    """A filter's `step` that adds its CPU time to a total (a bench's instrument, put on the instance)."""
+
+    def __init__(self, step: Any) -> None:
+        self.step, self.cpu_s = step, 0.0
+
+    def __call__(self, *args: Any) -> FilterOutput | None:
+        start = time.thread_time()
+        out = self.step(*args)
+        self.cpu_s += time.thread_time() - start
+        return out
+
+
+def bench_worker(n_sessions: int, n_frames: int = 200, exercise: str = WORKER_EXERCISE) -> dict[str, Any]:
+    """CPU µs per frame of a worker's work on `n_sessions` sessions stepped in turn, `n_frames` each (the module's doc)."""
+    from threadpoolctl import threadpool_limits
+
+    needed = WORKER_STAGGER * n_sessions % 600 + WORKER_WARM_FRAMES + n_frames + 600
+    payloads = [messages.encode_sensor_frame(f) for f in scripted_frames(exercise, reps=10, seed=0, min_frames=needed)]
+    starts = [WORKER_STAGGER * j % 600 for j in range(n_sessions)]
+    parts = {"decode": 0.0, "session": 0.0, "encode": 0.0}
+    clock = time.thread_time
+    with threadpool_limits(1):
+        sessions = [Session(exercise, overrides={"reps": 10_000}) for _ in range(n_sessions)]
+        for session, start in zip(sessions, starts, strict=True):
+            for payload in payloads[start : start + WORKER_WARM_FRAMES]:
+                session.push(messages.decode_sensor_frame(payload))
+        steps = []
+        for session in sessions:
+            timed = _TimedStep(session.filter.step)
+            setattr(session.filter, "step", timed)  # noqa: B010 (an instrument on the instance, not the class)
+            steps.append(timed)
+        for k in range(WORKER_WARM_FRAMES, WORKER_WARM_FRAMES + n_frames):
+            for session, start in zip(sessions, starts, strict=True):
+                c0 = clock()
+                frame = messages.decode_sensor_frame(payloads[start + k], source="bench")
+                c1 = clock()
+                result = session.push(frame)
+                c2 = clock()
+                messages.encode_frame(result)
+                _ = session.progress  # what Live.process compares for a status after every frame
+                c3 = clock()
+                parts["decode"] += c1 - c0
+                parts["session"] += c2 - c1
+                parts["encode"] += c3 - c2
+        alone = Session(exercise, overrides={"reps": 10_000})
+        for payload in payloads[:WORKER_WARM_FRAMES]:
+            alone.push(messages.decode_sensor_frame(payload))
+        alone_step = _TimedStep(alone.filter.step)
+        setattr(alone.filter, "step", alone_step)  # noqa: B010
+        for payload in payloads[WORKER_WARM_FRAMES : WORKER_WARM_FRAMES + n_frames]:
+            alone.push(messages.decode_sensor_frame(payload))
+    count = n_sessions * n_frames
+    step_s = sum(timed.cpu_s for timed in steps)
+    per_frame = {name: round(cpu_s / count * 1e6, 1) for name, cpu_s in parts.items()}
+    return {
+        "sessions": n_sessions,
+        "frames_per_session": n_frames,
+        "exercise": exercise,
+        "cpu_us_per_frame": round(sum(parts.values()) / count * 1e6, 1),
+        "decode_us": per_frame["decode"],
+        "filter_step_us": round(step_s / count * 1e6, 1),
+        "session_rest_us": round((parts["session"] - step_s) / count * 1e6, 1),
+        "encode_us": per_frame["encode"],
+        "filter_step_one_session_us": round(alone_step.cpu_s / n_frames * 1e6, 1),
         "load_average_1min": round(os.getloadavg()[0], 2),
     }
