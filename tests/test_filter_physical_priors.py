@@ -24,6 +24,7 @@ RATE = 30.0
 ANKLE_R, ANKLE_L = MODEL_JOINT_CENTRES.index("AnkleRight"), MODEL_JOINT_CENTRES.index("AnkleLeft")
 KNEE_R, KNEE_L = MODEL_JOINT_CENTRES.index("KneeRight"), MODEL_JOINT_CENTRES.index("KneeLeft")
 HIP_R = MODEL_JOINT_CENTRES.index("HipRight")
+HIP_L = MODEL_JOINT_CENTRES.index("HipLeft")
 # σ² as the built-in squat profiles have it (the paper's default 100 lags this 2 s squat by ~20°).
 FOLLOWING = {group: 1e4 for group in SIGMA2_GROUPS}
 
@@ -230,3 +231,34 @@ def test_the_spine_base_shift_takes_the_kinects_offset_out_of_the_pelvis_tilt(mo
 
     assert tilt_error_deg(_FilterTuning()) > 5.0  # measured 31°, the lumbar −31°
     assert tilt_error_deg(_FilterTuning(spine_base_shift_m=(-0.011, 0.0058))) < 1.0  # measured 0.0°
+
+
+def _seated_fold(model: BodyModel, truth: np.ndarray) -> np.ndarray:
+    """Exact joint centres, except that from 70 % of the squat's depth the Kinect folds the legs up onto the trunk
+    (as the UI-PRMD Kinect does with a person seated facing it): knees 0.38 m above the hip, ankles at hip height."""
+    centres = np.stack([model.positions(p) for p in truth])
+    folded = truth[:, model.index("knee_angle_r")] > 0.7 * np.radians(100.0)
+    for hip, knee, ankle in ((HIP_R, KNEE_R, ANKLE_R), (HIP_L, KNEE_L, ANKLE_L)):
+        hips = centres[folded, hip]
+        centres[folded, knee] = hips + np.array([0.1, 0.38, 0.0])
+        centres[folded, ankle] = hips + np.array([0.03, 0.0, 0.0])
+    return centres
+
+
+def test_a_kinect_knee_the_planted_shank_cannot_reach_is_left_out(model: BodyModel) -> None:
+    times, truth = _squat(model)
+    centres = _seated_fold(model, truth)
+    planted = _run(model, FilterTuning(**PLANTED), times, centres)
+    gated = _run(model, FilterTuning(planted_knee_gate_m=0.05, **PLANTED), times, centres)
+
+    def error_deg(outputs: list, name: str) -> float:
+        index = model.index(name)
+        return float(np.sqrt(np.mean(np.degrees(np.array([o.params[index] for o in outputs]) - truth[:, index]) ** 2)))
+
+    # Followed, the knee above the hip pulls the thigh up and bends the knee (RMS error over the session
+    # measured 11.6° at the hip, 8.6° at the knee) ...
+    assert error_deg(planted, "hip_flexion_r") > 10.0
+    assert error_deg(planted, "knee_angle_r") > 7.0
+    # ... left out, the hip, the foot's place and the held lengths keep the leg (measured 8.3°, 4.5°).
+    assert error_deg(gated, "hip_flexion_r") < 0.8 * error_deg(planted, "hip_flexion_r")
+    assert error_deg(gated, "knee_angle_r") < 0.6 * error_deg(planted, "knee_angle_r")

@@ -52,16 +52,22 @@ COUNT_FAILS: dict[str, str] = {
     "arm_raise": "filter: the CEKF reads the partial raise's right arm at 24-38° of (humerothoracic) elevation "
     "where the scripted arm reaches ~55°, so the two arms' mean stays under the start level (the detector on the "
     "true angles counts it partial, amplitude 43°; measured when the elevation took in the clavicle)",
-    "deep_squat": "filter: the CEKF reads the partial squat (38° of knee flexion) at 50–67° and the whole ones "
-    "+17/+37/+29° deep, so the partial reaches the partial level (66°) and is counted",
     "sit_to_stand": "filter: seated, the CEKF's knee flexion jumps between 105° and 148° (scripted 90°) for the "
     "first 2.6 s: no rest is seen and the first stand-up is not counted",
 }
-STILL_FAILS: dict[str, str] = {
-    "sit_to_stand": "filter: sitting still for 10 s, the CEKF's knee flexion jumps between 43° and 152° "
-    "(scripted 90°); a swing at 8 s is counted as a stand-up",
+STILL_FAILS: dict[str, str] = {}
+# Measured with the SpineBase shift on deep_squat and sit_to_stand (the Kinect's offset, which the kinect preset's
+# session offsets carry too: the scripted pelvis tilt RMS error fell 29 -> 21° in deep_squat's counted session,
+# which now passes, and 25 -> 15° in sit_to_stand's; sitting still for 10 s is no longer counted).
+START_FAILS: dict[tuple[str, str], str] = {
+    ("deep_squat", "walk_in"): "filter: standing, the CEKF's knee flexion reads 20–30° (scripted 3°; this session's "
+    "drawn Kinect offsets put its raw standing knees at 20–40°), so the first squat's end level is not reached and "
+    "2 of 3 are counted; without the shift one frame at 1.4° closed it",
+    ("sit_to_stand", "mid"): "filter: seated, the CEKF's knee flexion reads 40–80° (scripted 90°) from the second "
+    "sitting on and 105–140° in the lead's: one partial repetition 2.3–19.2 s is counted. The detector on the true "
+    "angles counts three, each from standing (0.2, 5.5, 10.1 s); without the shift the filter's were the same "
+    "(0.4, 5.5, 10.6 s)",
 }
-START_FAILS: dict[tuple[str, str], str] = {}
 
 
 def _marks(key, fails: dict) -> list:

@@ -53,6 +53,10 @@ class LegPriors:
         self.legs = leg_rows()
         self.planted = np.array([side.lower() in tuning.foot_contact for side in LEG_SIDES])
         self.anchors = np.full((len(LEG_SIDES), 3), np.nan)
+        # Each planted leg's Kinect knee-ankle distance while it stands (NaN until seen), and how far a Kinect
+        # knee may be from the sphere of that radius around the foot's place (None: no test).
+        self.shanks = np.full(len(LEG_SIDES), np.nan)
+        self.knee_gate_m = tuning.planted_knee_gate_m
         self.standing_since: float | None = None
         # Joint centres whose own innovation may restart the filter (kernels.update), and the ankles
         # measured at their foot's place in this frame (R = contact_sd_m² there).
@@ -64,6 +68,7 @@ class LegPriors:
         """A full start (maybe another person): lengths to learn again, no foot placed."""
         self.lengths_settled = False
         self.anchors[:] = np.nan
+        self.shanks[:] = np.nan
         self.standing_since = None
         self.contact_now[:] = False
         self.monitored = self.monitored_all
@@ -114,11 +119,14 @@ class LegPriors:
         with np.errstate(invalid="ignore"):
             grounded = lift <= CONTACT_LIFT_M  # not above the place (a first place taken mid-step is high)
         raised = ~grounded  # above the place, or no Kinect ankle at all
+        shank = np.linalg.norm(ankle - centres[legs[:, 1]], axis=1)
         for leg in np.flatnonzero(straight & self.planted):
             if not np.isfinite(self.anchors[leg, 0]):
                 self.anchors[leg] = ankle[leg]
+                self.shanks[leg] = shank[leg]
             elif grounded[leg]:  # the foot may land at a new place, at the same height or lower
                 self.anchors[leg] += weight * (ankle[leg] - self.anchors[leg])
+                self.shanks[leg] += weight * (shank[leg] - self.shanks[leg])
         known = np.isfinite(self.anchors[:, 0])
         # A foot's place constrains its leg only with its hip in view: with the body gone (a tracking gap,
         # the person left) the places alone are no measurement of the person, and the frame is a prediction.
@@ -134,12 +142,29 @@ class LegPriors:
         # the anchor and the held lengths fix it, and the Kinect knee of a folded leg is 20-50 cm off.
         self.monitored = self.monitored_all.copy()
         self.monitored[legs[anchored, 1]] = False
+        if self.knee_gate_m is not None:
+            n_used -= self._leave_out_unreachable_knees(centres, usable, anchored)
         centres = centres.copy()
         n_used += int((~usable[rows]).sum())
         centres[rows] = self.anchors[anchored]
         usable[rows] = True
         inferred[rows] = False
         return centres, n_used, settle
+
+    def _leave_out_unreachable_knees(self, centres: np.ndarray, usable: np.ndarray, anchored: np.ndarray) -> int:
+        """Marks unusable the Kinect knee of each anchored leg that its standing shank cannot reach from the
+        foot's place (off that sphere by more than knee_gate_m); how many it left out.
+
+        Seated facing the camera, the UI-PRMD Kinect folds both legs up onto the trunk (knees 35-40 cm above
+        the hips, ankles at hip height, all "tracked"): such a knee is 1.1-1.2 m from the foot on the floor,
+        and followed it pulls the thigh up by 30° and more. The hip, the foot's place and the held lengths
+        fix the knee's flexion without it; its side-to-side place is kept from the frames before."""
+        knees = self.legs[:, 1]
+        reach = np.linalg.norm(centres[knees] - self.anchors, axis=1)
+        with np.errstate(invalid="ignore"):
+            unreachable = anchored & usable[knees] & (np.abs(reach - self.shanks) > self.knee_gate_m)
+        usable[knees[unreachable]] = False
+        return int(unreachable.sum())
 
 
 UP = np.array([0.0, 1.0, 0.0])

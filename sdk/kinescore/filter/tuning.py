@@ -224,6 +224,14 @@ class FilterTuning(_Strict):
         "with contact_sd_m, instead of where the Kinect puts it",
     )
     contact_sd_m: float = Field(0.01, gt=0.0, description="SD (m) of the foot-contact pseudo-measurement, per axis")
+    planted_knee_gate_m: float | None = Field(
+        None,
+        gt=0.0,
+        description="None = off. A planted leg measured at its foot's place (foot_contact) leaves out its Kinect knee "
+        "when that knee is farther than this (m) from the sphere the standing shank reaches around the foot's place: "
+        "seated facing the camera, the UI-PRMD Kinect folds the legs up onto the trunk, knees 35-40 cm above the "
+        "hips (filter.legs)",
+    )
     spine_base_shift_m: tuple[float, float] | None = Field(
         None,
         description="(forward, up) m added to the Kinect SpineBase in the body frame (the hip line made horizontal) "
