@@ -108,6 +108,32 @@ def test_the_peak_of_a_stand_sit_stand_file_is_the_seated_bottom():
     assert abs(bottom - (10 + 60)) <= 3
 
 
+def test_the_peak_of_a_negative_signal_is_its_top_not_the_file_ends():
+    """shoulder_rotation's signal is minus the forearm elevation: -150 deg upright at rest, -75 at the
+    peak. Smoothing with zero padding pulled both ends towards 0 and made frame 0 the 'peak' of every m09
+    file (the mid_start sessions then were whole repetitions that must not count)."""
+    phase = np.linspace(0.0, 1.0, 80)
+    signal = -150.0 + 75.0 * np.sin(np.pi * phase) ** 2
+    assert abs(real_files.peak_frame(signal, 30.0, still=4) - 40) <= 2
+
+
+def test_the_peak_is_taken_on_the_signal_of_the_limb_that_moved():
+    """A one-arm file's signal is that arm's (an upright forearm at rest reads -150 deg on
+    shoulder_rotation's signal, a hanging one -25: the larger value frame by frame is the still arm's);
+    a file where both moved, or a profile without that side's signal, keeps the frame-by-frame maximum."""
+    from kinescore.exercise.signal import Signal
+
+    profile = load_profile("shoulder_rotation")
+    model = BodyModel(profile.tuning.model_variant)
+    names = sorted(profile.exercise.coordinates_used())
+    params = np.random.default_rng(4).normal(0.0, 0.6, (50, model.n_params))
+    angles = real_files.angle_series(model, params, names)
+    right, left = (np.asarray(Signal(profile.exercise.signal(s))(angles)) for s in ("right", "left"))
+    assert np.allclose(real_files._signal_function(profile, model, names, "right")(params), right)
+    assert np.allclose(real_files._signal_function(profile, model, names, "left")(params), left)
+    assert np.allclose(real_files._signal_function(profile, model, names, "both")(params), np.maximum(right, left))
+
+
 def _one_arm_raise_events():
     """The detector's events on a right-arm abduction alone (shoulder_abduction, sides: both)."""
     from kinescore.model import COORDINATE_NAMES

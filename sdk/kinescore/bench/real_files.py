@@ -106,6 +106,13 @@ def primary_pair(profile: Profile) -> tuple[str, str]:
     return right, left
 
 
+def _moving_mean(values: np.ndarray, width: int) -> np.ndarray:
+    """The mean over `width` frames centred on each frame, the ends padded with the end values (zero
+    padding pulled a negative signal's ends up: shoulder_rotation's, -150 deg at rest, peaked at frame 0)."""
+    padded = np.pad(values, (width // 2, width - 1 - width // 2), mode="edge")
+    return np.convolve(padded, np.ones(width) / width, mode="valid")
+
+
 def peak_frame(values: np.ndarray, rate: float, still: int, either_end: bool = False) -> int:
     """The frame of a repetition's peak on its signal (deg or rad, (n,)), smoothed over 0.2 s.
 
@@ -114,10 +121,9 @@ def peak_frame(values: np.ndarray, rate: float, still: int, either_end: bool = F
     the file's end: there the peak is the frame farthest from the file's own opening level (the median of
     its leading still frames, at least its first 0.2 s)."""
     width = max(1, int(round(0.2 * rate)))
-    kernel = np.ones(width) / width
     if not either_end:
-        return int(np.argmax(np.convolve(np.nan_to_num(values, nan=-np.inf), kernel, mode="same")))
-    smooth = np.convolve(values, kernel, mode="same")  # NaN where a window holds an untracked frame
+        return int(np.argmax(_moving_mean(np.nan_to_num(values, nan=-np.inf), width)))
+    smooth = _moving_mean(values, width)  # NaN where a window holds an untracked frame
     opening = values[: max(still, width)]
     finite = np.isfinite(values)
     if not np.isfinite(smooth).any():
@@ -148,10 +154,6 @@ def load_file(
     v_states = np.full(v_centres.shape[:2], 2, dtype=np.int8)
     right, left = primary_pair(profile)
     names = list(dict.fromkeys(profile.exercise.coordinates_used() | {right, left}))
-    signal = _signal_function(profile, model, names)
-    either_end = profile.exercise.repetition.rest_at_either_end
-    kinect = _source(model, k_centres, k_states, float(recording.rate_hz or KINECT_RATE_HZ), signal, either_end)
-    vicon = _source(model, v_centres, v_states, float(v_rate), signal, either_end)
     three_point = _three_point(v_centres)
     angles_path = repetition.find(root, "Vicon", "angles")
     lab = read_vicon_angles(angles_path) if angles_path is not None else {}
@@ -161,8 +163,6 @@ def load_file(
             vicon_rom[joint] = _rom(lab[joint])
         elif joint in three_point:
             vicon_rom[joint] = _rom(three_point[joint])
-    geometric = angle_series(model, kinect.geometric, (right, left))
-    kinect_rom = {j: _rom(v) for j, v in geometric.items()}
     r_rom, l_rom = vicon_rom.get(right, math.nan), vicon_rom.get(left, math.nan)
     if r_rom > SIDE_RATIO * l_rom:
         side = "right"
@@ -170,12 +170,24 @@ def load_file(
         side = "left"
     else:
         side = "both"
+    signal = _signal_function(profile, model, names, side)
+    either_end = profile.exercise.repetition.rest_at_either_end
+    kinect = _source(model, k_centres, k_states, float(recording.rate_hz or KINECT_RATE_HZ), signal, either_end)
+    vicon = _source(model, v_centres, v_states, float(v_rate), signal, either_end)
+    geometric = angle_series(model, kinect.geometric, (right, left))
+    kinect_rom = {j: _rom(v) for j, v in geometric.items()}
     return RepFile(repetition.label, incorrect, kinect, vicon, vicon_rom, kinect_rom, side)
 
 
-def _signal_function(profile: Profile, model: BodyModel, names: Sequence[str]) -> Callable[[np.ndarray], np.ndarray]:
-    """The profile's signal on (n, n_params) parameters: the larger of its sides' signals, frame by frame."""
-    signals = [Signal(profile.exercise.signal(side)) for side in profile.exercise.repetition.signals]
+def _signal_function(
+    profile: Profile, model: BodyModel, names: Sequence[str], side: str
+) -> Callable[[np.ndarray], np.ndarray]:
+    """The profile's signal on (n, n_params) parameters: the signal of the file's `side` (the limb the Vicon
+    says moved) where the profile has one, else the larger of its sides' signals frame by frame. Not the
+    larger always: a forearm resting upright reads -150 deg on shoulder_rotation's signal while the
+    other, hanging, reads -25, so the still arm's was the larger, and the 'peak' of an m09 file anywhere."""
+    sides = profile.exercise.repetition.signals
+    signals = [Signal(profile.exercise.signal(s)) for s in ([side] if side in sides else sides)]
 
     def evaluate(params: np.ndarray) -> np.ndarray:
         angles = angle_series(model, params, names)
