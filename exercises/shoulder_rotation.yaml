@@ -26,7 +26,10 @@ repetition:
     right: {coordinates: [-forearm_elevation_r], target_deg: 70}
   start: {fraction: 0.3}
   end: {fraction: 0.15}
-  min_duration: 0.8
+  # 1 s, chosen on s01: between its m09 repetitions the forearm sags 25-33 deg from upright for 0.9 s and
+  # back (Vicon too), reported as a partial at 0.8 s (3 of 5 continuous sessions not exact); its correct
+  # rotations take 1.3-1.8 s.
+  min_duration: 1.0
   refractory: 0.3
   rest_level_deg: -150  # forearm pointing up (the signal is minus its elevation)
   rest_tolerance_deg: 40
