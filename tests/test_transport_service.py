@@ -16,11 +16,14 @@ import zenoh
 
 import kinescore
 from kinescore import messages as msg
+from kinescore.cli import build_parser
 from kinescore.transport import keys, loopback_endpoint, open_session, zenoh_config
 from kinescore.transport.client import ControlRefused, Inbox, query_json, session_summaries, start_session, stop_session
+from kinescore.transport.frames import FrameThreads
 from kinescore.transport.limits import Limits
 from kinescore.transport.sensor import publish_frames, scripted_frames, sensor_publisher
 from kinescore.transport.service import Service
+from kinescore.transport.workers import worker_command
 
 
 def wait_until(condition: Callable[[], bool], timeout_s: float = 5.0) -> bool:
@@ -450,3 +453,23 @@ def test_a_slow_reader_loses_results_and_is_told_how_many(endpoint: str) -> None
         listener.undeclare()
         reader.undeclare()
         service.close()
+
+
+def test_a_service_that_does_not_poll_after_a_frame_still_takes_every_frame(endpoint: str, squat_frames: list) -> None:
+    # poll_s=0: the frame thread sleeps between frames (serve --poll-ms 0); none is lost or left queued.
+    with (
+        open_session(zenoh_config("peer", listen=[endpoint])) as zs,
+        open_session(zenoh_config("peer", connect=[endpoint])) as game,
+    ):
+        service = Service(zs, log_path=None, poll_s=0.0)
+        try:
+            reply = start_session(game, sensor_id="k-nopoll", exercise="deep_squat")
+            publish_frames(sensor_publisher(game, "k-nopoll"), squat_frames[:45], rate_hz=30)
+            assert wait_until(lambda: session_summaries(game, reply.session_id)[0].frames == 45)
+        finally:
+            service.close()
+        with pytest.raises(ValueError, match="poll after a frame"):
+            FrameThreads(zs, 1, lambda sensor, payload: None, poll_s=-1.0)
+    parser = build_parser(["serve"])
+    command = worker_command(parser.parse_args(["serve", "--poll-ms", "0.5"]), "w-1", ["tcp/127.0.0.1:7447"], None)
+    assert command[command.index("--poll-ms") + 1] == "0.5"  # the workers of `serve --workers` poll as told

@@ -58,6 +58,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--behind-ms", type=float, default=100.0, help="median latency at a level's end above this = behind"
     )
     latency.add_argument("--threads", type=int, default=None, help="the service's frame threads (its default)")
+    latency.add_argument(
+        "--poll-ms", type=float, default=None, help="the service's poll after a frame (serve --poll-ms; its default)"
+    )
     latency.add_argument("--skip-single", action="store_true", help="only the ramp")
     latency.add_argument(
         "--workers", type=int, default=None, metavar="N", help="ramp `serve --workers 1` and `--workers N` instead"
@@ -179,6 +182,7 @@ def _latency(args: argparse.Namespace) -> int:
         log=sys.stderr,
         threads=args.threads,
         workers=args.workers,
+        poll_ms=args.poll_ms,
     )
     _print(result, args.json)
     return 0

@@ -167,18 +167,28 @@ def bench_latency(
     log: Any = None,
     threads: int | None = None,
     workers: int | None = None,
+    poll_ms: float | None = None,
 ) -> dict[str, Any]:
     """Run both measurements against one fresh service process; returns the figures.
 
-    workers: also ramp against `serve --workers 1` and `serve --workers N` (figures under "workers")."""
+    workers: also ramp against `serve --workers 1` and `serve --workers N` (figures under "workers");
+    poll_ms: the services' `--poll-ms` (None: serve's default)."""
     level_frames = int((step_s + 1.0) * rate_hz)
     # One long scripted stream; sensor j replays it from its own starting point (j * STAGGER frames), so
     # that the sessions do not all meet the same hard frames (a filter re-initialisation) at once.
     needed = max(n_frames, level_frames * len(ramp) + STAGGER_SPAN)
     frames = scripted_frames(EXERCISE, reps=10, seed=0, min_frames=needed)
     payloads = [(f.t, encode_sensor_frame(f)) for f in frames]
-    service = ServiceProcess([] if threads is None else ["--threads", str(threads)])
-    result: dict[str, Any] = {"rate_hz": rate_hz, "cpu_count": os.cpu_count(), "service_threads": threads}
+    tuning = ([] if threads is None else ["--threads", str(threads)]) + (
+        [] if poll_ms is None else ["--poll-ms", str(poll_ms)]
+    )
+    service = ServiceProcess(tuning)
+    result: dict[str, Any] = {
+        "rate_hz": rate_hz,
+        "cpu_count": os.cpu_count(),
+        "service_threads": threads,
+        "service_poll_ms": poll_ms,
+    }
     try:
         with open_session(zenoh_config("peer", connect=[service.endpoint])) as zsession:
             probe = LatencyProbe(zsession)
@@ -199,8 +209,7 @@ def bench_latency(
     if workers is not None:
         result["workers"] = {}
         for count in dict.fromkeys((1, workers)):
-            extra = ["--workers", str(count)] + ([] if threads is None else ["--threads", str(threads)])
-            cluster = ServiceProcess(extra)
+            cluster = ServiceProcess(["--workers", str(count), *tuning])
             figures: dict[str, Any] = {}
             try:
                 with open_session(zenoh_config("peer", connect=[cluster.endpoint])) as zsession:

@@ -32,7 +32,9 @@ FRAME_QUEUE = 8192  # sensor frames Zenoh holds for each sensor; when full, Zeno
 # A frame thread polls its channels this long after a frame before it sleeps (at most this much CPU per
 # frame; at 50 sessions × 30 Hz a frame comes every 0.7 ms, so a loaded service never sleeps). 5 ms, not
 # 2: at 10 sessions × 30 Hz (a frame every 3.3 ms) the 2 ms poll slept between most frames and the wake-ups
-# put the stuck-reader test's p99 at 14.5-18.4 ms; 5 ms gave 12.7-14.7 ms (docs/security.md).
+# put the stuck-reader test's p99 at 14.5-18.4 ms; 5 ms gave 12.7-14.7 ms (docs/security.md). The price: below
+# saturation the thread spins through every gap shorter than the poll, a whole core at 10 sessions (bench latency's
+# service_cpu_us_per_frame); `serve --poll-ms` sets it per process, e.g. for several workers sharing few cores.
 POLL_S = 0.005
 IDLE_SLEEP_S = 0.001  # between sweeps of an idle thread: at most this much added to an idle sensor's first frame
 LONG_IDLE_S = 1.0  # after this long without a frame, sweeps come every LONG_IDLE_SLEEP_S
@@ -45,9 +47,14 @@ Channel = tuple[str, "zenoh.Subscriber | zenoh.ext.AdvancedSubscriber"]
 class FrameThreads:
     """`count` threads, each reading its sensors' subscriptions and calling `on_frame(sensor_id, payload)`."""
 
-    def __init__(self, zsession: zenoh.Session, count: int, on_frame: Callable[[str, bytes], None]) -> None:
+    def __init__(
+        self, zsession: zenoh.Session, count: int, on_frame: Callable[[str, bytes], None], poll_s: float = POLL_S
+    ) -> None:
         if count < 1:
             raise ValueError(f"frame_threads must be at least 1, got {count}")
+        if not poll_s >= 0.0:
+            raise ValueError(f"the poll after a frame must be 0 s or more, got {poll_s}")
+        self.poll_s = poll_s
         self.zsession = zsession
         self.on_frame = on_frame
         self._lock = threading.Lock()
@@ -121,7 +128,7 @@ class FrameThreads:
 
     def _run(self, index: int) -> None:
         """Frame thread `index`: every frame of its sensors, each sensor's in arrival order, to on_frame."""
-        on_frame, wake = self.on_frame, self._wake[index]
+        on_frame, wake, poll_s = self.on_frame, self._wake[index], self.poll_s
         last_frame = time.perf_counter()
         while True:
             channels = self._channels[index]
@@ -147,7 +154,7 @@ class FrameThreads:
             if self._stop:
                 return  # every channel swept empty: nothing queued is left
             idle = now - last_frame
-            if channels and idle < POLL_S:
+            if channels and idle < poll_s:
                 continue  # try_recv let go of the GIL: control and queries get it within the switch interval
             wake.wait(IDLE_SLEEP_S if idle < LONG_IDLE_S else LONG_IDLE_SLEEP_S)
             wake.clear()

@@ -26,6 +26,7 @@ from typing import Any
 import zenoh
 
 from kinescore.transport.config import FRAME_THREADS, add_zenoh_arguments, config_from_args, open_session
+from kinescore.transport.frames import POLL_S
 from kinescore.transport.limits import NOMINAL_FRAME_RATE_HZ, Limits
 
 DEFAULT_LISTEN = "tcp/127.0.0.1:7447"
@@ -56,6 +57,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--no-log", action="store_true", help="do not write the session log")
     parser.add_argument(
         "--threads", type=int, default=FRAME_THREADS, help=f"threads running sessions (default {FRAME_THREADS})"
+    )
+    parser.add_argument(
+        "--poll-ms",
+        type=float,
+        default=POLL_S * 1e3,
+        metavar="MS",
+        help=f"how long a frame thread keeps polling after a frame before it sleeps (default {POLL_S * 1e3:g}): "
+        "lower latency at low load for CPU spent spinning",
     )
     cluster = parser.add_argument_group("workers (docs/deployment.md)")
     cluster.add_argument(
@@ -132,6 +141,8 @@ def run(args: argparse.Namespace) -> int:
         raise CliError("--sensor and --exercise go together (one session at start-up)")
     if args.frame_rate is not None and args.frame_rate <= 0:
         raise CliError(f"--frame-rate must be positive (Hz), got {args.frame_rate}")
+    if not args.poll_ms >= 0:
+        raise CliError(f"--poll-ms must be 0 or more (milliseconds), got {args.poll_ms}")
     overrides = parse_assignments(args.set)  # a ProfileError (ValueError) names a bad --set
     log_path = None if args.no_log else (args.log or default_log_path())
     limits = limits_from_args(args)
@@ -158,6 +169,7 @@ def run(args: argparse.Namespace) -> int:
         limits=limits,
         deployment=deployment,
         worker_id=args.worker_id,
+        poll_s=args.poll_ms / 1e3,
     )
     try:
         if args.sensor is not None:

@@ -47,7 +47,7 @@ from kinescore.transport import keys
 from kinescore.transport.cluster import Cluster, default_worker_id
 from kinescore.transport.config import FRAME_THREADS
 from kinescore.transport.deployment import Deployment
-from kinescore.transport.frames import FrameThreads
+from kinescore.transport.frames import POLL_S, FrameThreads
 from kinescore.transport.limits import Limits, SensorRateLimit, return_freed_memory
 from kinescore.transport.live import Live, declare_outputs
 from kinescore.transport.queries import ControlThread, declare_queries
@@ -83,6 +83,7 @@ class Service:
         limits: Limits | None = None,
         deployment: Deployment | None = None,
         worker_id: str | None = None,
+        poll_s: float = POLL_S,
     ) -> None:
         if frame_rate_hz is not None and not frame_rate_hz > 0:
             raise ValueError(f"frame rate must be positive (Hz), got {frame_rate_hz}")
@@ -110,7 +111,7 @@ class Service:
         self._started_at = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
         self._ended_since_trim = 0
         self._housekeeping_stop = threading.Event()
-        self._frames = FrameThreads(zsession, frame_threads, self._on_frame)
+        self._frames = FrameThreads(zsession, frame_threads, self._on_frame, poll_s)
         self._finished: OrderedDict[str, tuple[str | None, bytes]] = OrderedDict()
         self._used_ids: set[str] = set()
         self.cluster = Cluster(zsession, self.worker_id, self._load, self._on_orphans)

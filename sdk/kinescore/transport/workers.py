@@ -48,7 +48,7 @@ def worker_command(args: argparse.Namespace, worker_id: str, routers: list[str],
         command += ["--connect", router]
     if args.secure is not None:  # the router's ACL lets the service's certificate do a worker's work
         command += ["--secure", str(args.secure)]
-    command += ["--worker-id", worker_id, "--threads", str(args.threads)]
+    command += ["--worker-id", worker_id, "--threads", str(args.threads), "--poll-ms", str(args.poll_ms)]
     command += ["--no-log"] if log_path is None else ["--log", str(log_path)]
     if args.frame_rate is not None:
         command += ["--frame-rate", str(args.frame_rate)]
