@@ -31,6 +31,7 @@ from kinescore.filter.girdle import ClavicleRhythm
 from kinescore.filter.legs import KneeAngles, LegPriors, shift_spine_base
 from kinescore.filter.measurement import Measurement
 from kinescore.filter.noise import process_noise, sigma2_per_coordinate, transition
+from kinescore.filter.occlusion import HiddenArms
 from kinescore.filter.records import FilterOutput, FrameOrderError, StepRecord
 from kinescore.filter.restarts import (
     MIN_CENTRES_TO_INITIALISE,
@@ -120,6 +121,7 @@ class ConstrainedEKF:
         self._legs = LegPriors(self.tuning)
         self._knees = KneeAngles(self.kin, self.tuning) if self.tuning.knee_angle_sd_deg is not None else None
         self._girdle = ClavicleRhythm(self.kin, self.tuning) if self.tuning.clavicle_rhythm is not None else None
+        self._hidden_arms = HiddenArms(self.kin, self.tuning) if self.tuning.hidden_arm_sd_deg is not None else None
         # (usable, inferred) joint centres of the last frame given to `step`, also when it returned None.
         self.measured: tuple[int, int] = (0, 0)
 
@@ -248,6 +250,9 @@ class ConstrainedEKF:
             )
         centres, usable, inferred, self.measured = self._measurement.frame(centres, states)
         n_used = self.measured[0]
+        if self._hidden_arms is not None:
+            centres, hidden = self._hidden_arms.hide(centres, usable)  # an arm behind the trunk: not measured
+            n_used -= hidden
         if self.tuning.spine_base_shift_m is not None:
             centres = shift_spine_base(centres, usable, self.tuning.spine_base_shift_m)
         raw_centres = centres
@@ -405,6 +410,8 @@ class ConstrainedEKF:
             self._knees.update(x_new, p_new)  # the Kinect's knee bend, before the bounds
         if self._girdle is not None:
             self._girdle.update(x_new, p_new)  # the clavicles' rhythm pseudo-measurement, before the bounds
+        if self._hidden_arms is not None:
+            self._hidden_arms.update(x_new, p_new)  # an arm behind the trunk relaxes to rest
         active = prior_active
         if self.constrained:
             if self._euclidean:

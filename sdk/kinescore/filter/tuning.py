@@ -254,6 +254,13 @@ class FilterTuning(_Strict):
         "takes up the arm's motion (filter.girdle)",
     )
     clavicle_rhythm_sd_deg: float = Field(5.0, gt=0.0, description="SD (°) of the clavicle rhythm pseudo-measurement")
+    hidden_arm_sd_deg: float | None = Field(
+        None,
+        gt=0.0,
+        description="an arm whose elbow or wrist is behind the trunk from the camera (None = no test): its elbow and "
+        "wrist are left out and its shoulder angles and elbow measured at the rest pose with this SD (°) "
+        "(filter.occlusion)",
+    )
     shoulder: Literal["euler", "exp"] = Field(
         "euler",
         description="the filter's shoulder parameters: 'euler' (the Z-X-Y angles, singular at ±90° adduction) or "
