@@ -8,7 +8,8 @@ import subprocess
 import sys
 import time
 
-from kinescore.bench.latency import process_tree_usage
+from kinescore.bench.latency import LatencyProbe, ServiceProcess, process_tree_usage
+from kinescore.transport.config import open_session, zenoh_config
 
 # A child that starts a grandchild; the grandchild holds 64 MB (touched) and burns CPU, then waits.
 GRANDCHILD = (
@@ -37,3 +38,16 @@ def test_the_usage_of_a_process_tree_counts_its_grandchildren() -> None:
         child.wait()
     # A process that is gone has no usage (no error: a worker may end between two reads).
     assert process_tree_usage(child.pid) == (0.0, 0)
+
+
+def test_a_service_process_reports_its_cold_start() -> None:
+    service = ServiceProcess()
+    try:
+        with open_session(zenoh_config("peer", connect=[service.endpoint])) as zsession:
+            probe = LatencyProbe(zsession)
+            assert service.cold_start(probe) == {"ready_s": round(service.ready_s, 2), "first_result_s": None}
+            assert 0.0 < service.ready_s < 60.0
+            probe.received[("a-session", 0.0)] = service.spawned + 1.25  # a result 1.25 s after the spawn
+            assert service.cold_start(probe)["first_result_s"] == 1.25
+    finally:
+        assert service.stop() == 0

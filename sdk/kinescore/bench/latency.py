@@ -16,6 +16,9 @@ sensors and the game: it publishes scripted frames at 30 Hz and subscribes to th
   `rss_mb_per_session`, its growth since the first level, over the sessions added since.
 - with `--workers N`, the ramp again against `kinescore serve --workers 1` and `--workers N` (worker
   processes behind a router, docs/deployment.md): max_sessions_30hz for one worker and for N.
+- cold_start, for each service process started: `ready_s` from spawning it to its ready line, and
+  `first_result_s` to the first frame result this process received (its first session started at
+  once, its first frame put right after; the numba kernels come from their on-disk cache).
 Figures are printed, not asserted: they depend on the machine and on everything else running on it.
 """
 
@@ -75,6 +78,7 @@ class ServiceProcess:
         # The bench measures capacity: serve's session limits (500, and 100 per client: the ramp's all come
         # from this one client) must not be what stops the ramp.
         command += ["--max-sessions", "1000000", "--max-sessions-per-client", "1000000"]
+        self.spawned = time.perf_counter()
         self.process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
         self.pid = self.process.pid
         for line in self.process.stdout or ():
@@ -82,6 +86,16 @@ class ServiceProcess:
                 break
         else:
             raise RuntimeError(f"kinescore serve exited with {self.process.wait()} before it was ready")
+        self.ready_s = time.perf_counter() - self.spawned
+
+    def cold_start(self, probe: LatencyProbe) -> dict[str, float | None]:
+        """Seconds from spawning the service to its ready line and to the first frame result `probe` got."""
+        with probe.lock:
+            first = min(probe.received.values(), default=None)
+        return {
+            "ready_s": round(self.ready_s, 2),
+            "first_result_s": None if first is None else round(first - self.spawned, 2),
+        }
 
     def stop(self) -> int:
         self.process.terminate()
@@ -98,17 +112,17 @@ class LatencyProbe:
     def __init__(self, zsession: zenoh.Session) -> None:
         self.sent: dict[tuple[str, float], float] = {}
         self.received: dict[tuple[str, float], float] = {}
-        self._lock = threading.Lock()
+        self.lock = threading.Lock()
         self.subscriber = zsession.declare_subscriber(keys.ALL_FRAMES, self._on_frame)
 
     def _on_frame(self, sample: zenoh.Sample) -> None:
         now = time.perf_counter()
         result = orjson.loads(sample.payload.to_bytes())  # the bench shares the cores: its own work kept small
-        with self._lock:
+        with self.lock:
             self.received[(result["session_id"], result["t"])] = now
 
     def latencies_ms(self, sent_keys: list[tuple[str, float]]) -> tuple[np.ndarray, int]:
-        with self._lock:
+        with self.lock:
             got = [self.received[k] - self.sent[k] for k in sent_keys if k in self.received]
         return np.asarray(got) * 1e3, len(sent_keys) - len(got)
 
@@ -204,6 +218,7 @@ def bench_latency(
                 result.update(
                     _ramp(zsession, probe, payloads, ramp, level_frames, rate_hz, behind_ms, log, service.pid)
                 )
+            result["cold_start"] = service.cold_start(probe)
     finally:
         result["service_exit_code"] = service.stop()
     if workers is not None:
@@ -217,6 +232,7 @@ def bench_latency(
                     probe = LatencyProbe(zsession)
                     ramped = _ramp(zsession, probe, payloads, ramp, level_frames, rate_hz, behind_ms, log, cluster.pid)
                     figures.update(ramped)
+                    figures["cold_start"] = cluster.cold_start(probe)
             finally:
                 figures["service_exit_code"] = cluster.stop()
                 result["workers"][str(count)] = figures
