@@ -14,6 +14,12 @@ target_rom:
   hip_flexion_r: 80
   hip_flexion_l: 80
 tempo: 3.0
+# Tempo against the person's own: after 3 counted repetitions the target is the median of their durations,
+# within 15 %. Chosen on UI-PRMD s01 (the rule raised the correct-vs-incorrect score AUC of 9 of its 10
+# movements; the two subjects' correct repetitions of one movement differ in pace up to 1.6x, and an
+# incorrect version is often slower or faster than that person's correct one).
+tempo_own_reps: 3
+tempo_tolerance: 0.15
 reps: 5                # per side
 partial_fraction: 0.6
 repetition:

@@ -416,6 +416,25 @@ def test_tempo_part_of_the_score():
     assert on_time.score.total > rushed.score.total
 
 
+def test_tempo_against_the_persons_own_first_repetitions():
+    """tempo_own_reps = 3: the first three repetitions are scored against the profile's 4 s, the ones after
+    against the median of theirs (2 s): a 2 s squat is then on time and a 3 s one too slow. Durations
+    given as earlier ones (a calibration before the stream) set the target from the first repetition."""
+    reps_2s = [step for _ in range(4) for step in (("rep", 2.0, "both", 110.0), ("rest", 1.0))]
+    plan = [("rest", 1.5), *reps_2s, ("rep", 3.0, "both", 110.0), ("rest", 1.0)]
+    overrides = {"tempo": 4.0, "tempo_own_reps": 3, "tempo_tolerance": 0.15}
+    result = run("deep_squat", plan, squat_pose, overrides=overrides.items())
+    tempo = [rep.score.tempo for rep in result.reps]
+    assert len(tempo) == 5 and max(tempo[:3]) < 25.0
+    assert tempo[3] == 100.0 and tempo[4] < 70.0
+    earlier = [rep.duration for rep in result.reps[:3]]
+    t, samples, _ = script(plan[:3], squat_pose)
+    detector = RepetitionDetector(load_profile("deep_squat", overrides), earlier_durations=earlier)
+    events = [e for ti, sample in zip(t, samples, strict=True) for e in detector.update(float(ti), sample)]
+    first = [e for e in events + detector.finish(float(t[-1])) if isinstance(e, RepCompleted)]
+    assert first[0].score.tempo == 100.0
+
+
 def test_tracking_gap_drops_the_repetition_and_waits_for_rest():
     plan = [("rest", 1.5), ("rep", 3.0, "both", 100.0), ("rest", 1.5), ("rep", 3.0, "both", 100.0), ("rest", 1.0)]
     t, samples, truth = script(plan, squat_pose)

@@ -53,7 +53,7 @@ import numpy as np
 
 from kinescore.bench import KINDS
 from kinescore.bench.real_files import Source, available, load_file
-from kinescore.bench.real_judge import _score_parts, _stats, cekf_params, judge, run_detector, score_validation
+from kinescore.bench.real_judge import _stats, cekf_params, judge, run_detector, score_validation, segmented_rows
 from kinescore.bench.real_sessions import build, plan
 from kinescore.exercise import RepCompleted, load_profile
 from kinescore.model import BodyModel
@@ -129,6 +129,7 @@ def bench_movement(
                         flush=True,
                     )
         for device in devices:
+            segmented: list[tuple[str, bool, np.ndarray, np.ndarray]] = []
             for f in correct + wrong:
                 source: Source = getattr(f, device)
                 times = np.arange(source.n) / source.rate
@@ -137,21 +138,8 @@ def bench_movement(
                     if device == "kinect"
                     else source.geometric
                 )
-                reps = [e for e in run_detector(profile, model, times, params) if isinstance(e, RepCompleted)]
-                counted = sum(not r.partial for r in reps)
-                ok = (len(reps) == 1) if f.incorrect else (counted == 1 and len(reps) == 1)
-                best = max(reps, key=lambda r: r.amplitude, default=None)
-                per_device[device]["segmented"].append(
-                    {
-                        "file": f.name,
-                        "subject": subject,
-                        "incorrect": f.incorrect,
-                        "ok": ok,
-                        "counted": counted,
-                        "reported": len(reps),
-                        "score": _score_parts(best),
-                    }
-                )
+                segmented.append((f.name, f.incorrect, times, params))
+            per_device[device]["segmented"].extend(segmented_rows(profile, model, subject, segmented))
     for device, data in per_device.items():
         sessions = data["sessions"]
         exact = [s for s in sessions if s["exact"]]

@@ -18,9 +18,12 @@ from kinescore.exercise.events import Event, SidesMismatch
 from kinescore.model import BodyModel
 
 
-def run_detector(profile: Profile, model: BodyModel, times: np.ndarray, params: np.ndarray) -> list[Event]:
-    """Every event of the detector fed (n, n_params) parameters (NaN rows: no estimate) at `times`."""
-    detector = RepetitionDetector(profile)
+def run_detector(
+    profile: Profile, model: BodyModel, times: np.ndarray, params: np.ndarray, earlier_durations: Sequence[float] = ()
+) -> list[Event]:
+    """Every event of the detector fed (n, n_params) parameters (NaN rows: no estimate) at `times`;
+    `earlier_durations`: the person's repetitions before (RepetitionDetector's own-tempo baseline)."""
+    detector = RepetitionDetector(profile, earlier_durations)
     names = model.coordinate_names
     events: list[Event] = []
     for t, row in zip(times, params, strict=True):
@@ -163,6 +166,50 @@ def _score_parts(rep: RepCompleted | None) -> dict[str, Any]:
     }
 
 
+def segmented_rows(
+    profile: Profile, model: BodyModel, subject: int, files: Sequence[tuple[str, bool, np.ndarray, np.ndarray]]
+) -> list[dict[str, Any]]:
+    """One row per segmented file of one subject and device ((name, incorrect, times, params), correct files
+    in order first): whether exactly one repetition was found, and the score of its largest. A profile
+    scoring tempo against the person's own (`tempo_own_reps` = N) has its baseline from the subject's first
+    correct files with N counted repetitions, as a session would from its first N: those files are marked
+    `calibration` (left out of the score validation) and every file is scored with their durations as
+    earlier ones."""
+    wanted = profile.exercise.tempo_own_reps
+
+    def found(times: np.ndarray, params: np.ndarray, earlier: Sequence[float]) -> list[RepCompleted]:
+        return [e for e in run_detector(profile, model, times, params, earlier) if isinstance(e, RepCompleted)]
+
+    calibration: list[int] = []
+    earlier: list[float] = []
+    for i, (_, incorrect, times, params) in enumerate(files):
+        if len(earlier) == wanted:
+            break
+        if not incorrect:
+            calibration.append(i)
+            whole = [r for r in found(times, params, ()) if not r.partial]
+            if whole:
+                earlier.append(max(whole, key=lambda r: r.amplitude).duration)
+    rows = []
+    for i, (name, incorrect, times, params) in enumerate(files):
+        reps = found(times, params, earlier)
+        counted = sum(not r.partial for r in reps)
+        best = max(reps, key=lambda r: r.amplitude, default=None)
+        rows.append(
+            {
+                "file": name,
+                "subject": subject,
+                "incorrect": incorrect,
+                "calibration": i in calibration,
+                "ok": (len(reps) == 1) if incorrect else (counted == 1 and len(reps) == 1),
+                "counted": counted,
+                "reported": len(reps),
+                "score": _score_parts(best),
+            }
+        )
+    return rows
+
+
 def roc_auc(positive: Sequence[float], negative: Sequence[float]) -> float | None:
     """P(a positive scores above a negative), ties counting half (Mann-Whitney U / (n_pos n_neg))."""
     if not positive or not negative:
@@ -178,9 +225,11 @@ def _part(score: dict, part: str) -> float | None:
 def score_validation(segmented: Sequence[dict]) -> dict:
     """Correct against incorrect segmented repetitions: ROC AUC of the total and of each part (a file
     without a repetition scores 0 total), and how often a correct repetition is flagged with a
-    compensation (false alarms, per compensation and any)."""
-    correct = [s["score"] for s in segmented if not s["incorrect"]]
-    wrong = [s["score"] for s in segmented if s["incorrect"]]
+    compensation (false alarms, per compensation and any). Files marked `calibration` (the person's
+    first correct repetitions, which set an own-tempo profile's target) are left out."""
+    scored = [s for s in segmented if not s.get("calibration", False)]
+    correct = [s["score"] for s in scored if not s["incorrect"]]
+    wrong = [s["score"] for s in scored if s["incorrect"]]
     out: dict = {"n_correct": len(correct), "n_incorrect": len(wrong), "auc": {}}
     for part in SCORE_PARTS:
         a = [v for sc in correct if (v := _part(sc, part)) is not None]

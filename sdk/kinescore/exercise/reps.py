@@ -57,7 +57,7 @@ from __future__ import annotations
 
 import math
 from bisect import bisect_left, bisect_right
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from statistics import median
 
 import numpy as np
@@ -110,9 +110,13 @@ class RepetitionDetector:
     time t. Events carry degrees.
     """
 
-    def __init__(self, profile: Profile | Exercise):
+    def __init__(self, profile: Profile | Exercise, earlier_durations: Sequence[float] = ()):
+        """`earlier_durations`: this person's counted repetitions before this stream (s, in order), for a
+        profile that scores tempo against the person's own (`tempo_own_reps`)."""
         self.exercise: Exercise = profile.exercise if isinstance(profile, Profile) else profile
         exercise = self.exercise
+        self._durations: list[float] = [float(d) for d in earlier_durations]
+        self._own_tempo: Exercise | None = None
         signals = exercise.repetition.signals
         # The left and right signals a 'both' profile may also name let each repetition's limbs be compared.
         # Only limbs with signals of their own: mirrored ones (a trunk tilt, a side lunge's knee difference)
@@ -282,6 +286,18 @@ class RepetitionDetector:
         alone = _limb_alone(limbs)
         return None if alone is None else limbs[alone]
 
+    def _tempo_exercise(self) -> Exercise:
+        """The exercise a repetition is scored against: with `tempo_own_reps` = N, once N repetitions are
+        counted, its tempo is the median of their durations (a person's own pace: UI-PRMD s01's correct
+        deep squats take 2.1 s, s02's sit-to-stands 1.6 s against s01's 2.6 s)."""
+        wanted = self.exercise.tempo_own_reps
+        if wanted == 0 or len(self._durations) < wanted:
+            return self.exercise
+        if self._own_tempo is None:
+            own = float(np.median(self._durations[:wanted]))
+            self._own_tempo = self.exercise.model_copy(update={"tempo": own})
+        return self._own_tempo
+
     def report(self, detector: SideDetector, rep: Rep, end: int, interrupted: bool) -> None:
         """The RepCompleted of a finished repetition: ROM, amplitude, limbs, score; counted unless partial."""
         exercise, side = self.exercise, detector.side
@@ -316,8 +332,11 @@ class RepetitionDetector:
             symmetry = None
         penalties = compensation_penalties(exercise, degrees, {c: float(v[0]) for c, v in degrees.items()})
         duration = self.time(end) - rep.t_start
-        score = score_repetition(exercise, judged_side, rom, duration, rep.held, symmetry, penalties, amplitude)
+        score = score_repetition(
+            self._tempo_exercise(), judged_side, rom, duration, rep.held, symmetry, penalties, amplitude
+        )
         if not partial:
+            self._durations.append(duration)
             self._counts[side] += 1
             self._last_amplitude[side] = amplitude
         self.emit(

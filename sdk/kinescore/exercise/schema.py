@@ -184,6 +184,12 @@ class Exercise(_Strict):
     target_rom: dict[CoordinateName, Annotated[float, Field(gt=0, le=360)]] = {}
     tempo: float | None = Field(default=None, gt=0, description="target duration of one repetition (s)")
     tempo_tolerance: float = Field(default=0.25, ge=0, le=1)
+    tempo_own_reps: int = Field(
+        default=0,
+        ge=0,
+        description="> 0: once this many repetitions are counted, the tempo target is the median of their "
+        "durations (the person's own tempo; `tempo` until then)",
+    )
     hold_time: float = Field(default=0.0, ge=0, description="s to hold the position reached (0: no hold)")
     reps: int = Field(default=10, gt=0, description="repetitions per set (per side when sides are alternating)")
     partial_fraction: float = Field(default=0.6, gt=0, le=1)
