@@ -5,8 +5,9 @@ floor; the Kinect, though, is worst exactly where a squat folds the legs (its an
 wander 20-50 cm). While both legs stand straight the filter learns the lengths; after
 `length_learning_s` of that it holds them (ConstrainedEKF collapses their covariance), and from then
 on the ankle of a planted leg that the Kinect cannot be believed for is measured at its foot's place
-(docs/filter.md, "Real Kinect legs"). `LegPriors` keeps that state for one filter and rewrites each
-frame's measurement accordingly. `KneeAngles` measures each knee's flexion as the raw hip-knee-ankle angle
+(docs/filter.md, "Real Kinect legs"), and its Kinect knee left out if the leg's shank cannot reach it from
+there (seated, the Kinect folds the legs up onto the trunk: docs/filter.md, "Real Kinect legs, round 3").
+`LegPriors` keeps that state for one filter and rewrites each frame's measurement accordingly. `KneeAngles` measures each knee's flexion as the raw hip-knee-ankle angle
 of the Kinect: on a leg raised towards the camera the Kinect loses the leg's direction (a knee put 40 cm
 above or beside the hip) but keeps its bend (docs/filter.md, "Real Kinect legs, round 2").
 `shift_spine_base` corrects the Kinect SpineBase's place relative to the hips, which sets the pelvis tilt.
