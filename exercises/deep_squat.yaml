@@ -28,14 +28,17 @@ repetition:
   end: {fraction: 0.15}
   min_duration: 1.0
   refractory: 0.3
-# threshold_deg: from the spread of UI-PRMD s01's 10 correct repetitions through the CEKF: 1.2 x the
-# largest excursion, at least 4 deg (the noise floor); docs/accuracy.md has the false alarms on s02.
+# Compensations against the person's own: after 3 counted repetitions a compensation is flagged when its
+# excursion exceeds the median of theirs by threshold_deg (the filter reads a secondary joint of one
+# person differently from another's). The threshold is 1.2 x the largest such excess over UI-PRMD s01's
+# 7 other correct repetitions through the CEKF (HEAD a928327), at least 4 deg (the noise floor).
+compensation_own_reps: 3
 compensations:
   - name: trunk_forward_lean
     description: the trunk bends forward more than the squat needs
     coordinate: lumbar_extension
     direction: negative
-    threshold_deg: 53
+    threshold_deg: 4
     penalty: 10
   - name: knee_valgus_right
     description: the right knee falls inwards
@@ -52,5 +55,5 @@ compensations:
   - name: side_shift
     description: the trunk shifts or leans to one side
     coordinate: lumbar_bending
-    threshold_deg: 5
+    threshold_deg: 4
     penalty: 5

@@ -39,14 +39,17 @@ repetition:
   refractory: 0.3
   rest_level_deg: -150  # forearm pointing up (the signal is minus its elevation)
   rest_tolerance_deg: 40
-# threshold_deg: from the spread of UI-PRMD s01's 10 correct repetitions through the CEKF: 1.2 x the
-# largest excursion, at least 4 deg (the noise floor); docs/accuracy.md has the false alarms on s02.
+# Compensations against the person's own: after 3 counted repetitions a compensation is flagged when its
+# excursion exceeds the median of theirs by threshold_deg (the filter reads a secondary joint of one
+# person differently from another's). The threshold is 1.2 x the largest such excess over UI-PRMD s01's
+# 7 other correct repetitions through the CEKF (HEAD a928327), at least 4 deg (the noise floor).
+compensation_own_reps: 3
 compensations:
   - name: upper_arm_drop_right
     description: the right upper arm drops from shoulder height
     coordinate: shoulder_elevation_r
     direction: negative
-    threshold_deg: 5
+    threshold_deg: 4
     penalty: 5
   - name: upper_arm_drop_left
     description: the left upper arm drops from shoulder height

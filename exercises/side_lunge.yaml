@@ -32,17 +32,20 @@ repetition:
   end: {fraction: 0.15}
   min_duration: 0.8
   refractory: 0.3
-# threshold_deg: from the spread of UI-PRMD s01's 10 correct repetitions through the CEKF: 1.2 x the
-# largest excursion, at least 4 deg (the noise floor); docs/accuracy.md has the false alarms on s02.
+# Compensations against the person's own: after 3 counted repetitions a compensation is flagged when its
+# excursion exceeds the median of theirs by threshold_deg (the filter reads a secondary joint of one
+# person differently from another's). The threshold is 1.2 x the largest such excess over UI-PRMD s01's
+# 7 other correct repetitions through the CEKF (HEAD a928327), at least 4 deg (the noise floor).
+compensation_own_reps: 3
 compensations:
   - name: trunk_forward_lean
     description: the trunk bends forward
     coordinate: lumbar_extension
     direction: negative
-    threshold_deg: 56
+    threshold_deg: 14
     penalty: 10
   - name: trunk_side_lean
     description: the trunk leans to one side
     coordinate: lumbar_bending
-    threshold_deg: 16
+    threshold_deg: 4
     penalty: 5

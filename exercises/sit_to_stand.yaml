@@ -33,23 +33,26 @@ repetition:
   rest_tolerance_deg: 25
   # ... or standing (UI-PRMD m05 starts and ends each repetition standing: sit down, stand up).
   rest_at_either_end: true
-# threshold_deg: from the spread of UI-PRMD s01's 10 correct repetitions through the CEKF: 1.2 x the
-# largest excursion, at least 4 deg (the noise floor); docs/accuracy.md has the false alarms on s02.
+# Compensations against the person's own: after 3 counted repetitions a compensation is flagged when its
+# excursion exceeds the median of theirs by threshold_deg (the filter reads a secondary joint of one
+# person differently from another's). The threshold is 1.2 x the largest such excess over UI-PRMD s01's
+# 7 other correct repetitions through the CEKF (HEAD a928327), at least 4 deg (the noise floor).
+compensation_own_reps: 3
 compensations:
   - name: trunk_side_lean
     description: the trunk leans to one side to push up
     coordinate: lumbar_bending
-    threshold_deg: 9
+    threshold_deg: 4
     penalty: 10
   - name: knee_valgus_right
     description: the right knee falls inwards
     coordinate: hip_adduction_r
     direction: positive
-    threshold_deg: 8
+    threshold_deg: 4
     penalty: 5
   - name: knee_valgus_left
     description: the left knee falls inwards
     coordinate: hip_adduction_l
     direction: positive
-    threshold_deg: 14
+    threshold_deg: 4
     penalty: 5

@@ -16,6 +16,7 @@ import pytest
 
 from kinescore.exercise import (
     HoldAchieved,
+    OwnHistory,
     RepCompleted,
     RepetitionDetector,
     RepStarted,
@@ -429,10 +430,30 @@ def test_tempo_against_the_persons_own_first_repetitions():
     assert tempo[3] == 100.0 and tempo[4] < 70.0
     earlier = [rep.duration for rep in result.reps[:3]]
     t, samples, _ = script(plan[:3], squat_pose)
-    detector = RepetitionDetector(load_profile("deep_squat", overrides), earlier_durations=earlier)
+    detector = RepetitionDetector(load_profile("deep_squat", overrides), OwnHistory(durations=earlier))
     events = [e for ti, sample in zip(t, samples, strict=True) for e in detector.update(float(ti), sample)]
     first = [e for e in events + detector.finish(float(t[-1])) if isinstance(e, RepCompleted)]
     assert first[0].score.tempo == 100.0
+
+
+def test_compensations_against_the_persons_own_first_repetitions():
+    """compensation_own_reps = 3: a person whose knee reads 10 deg of adduction in every squat is flagged
+    on the first three (against 0), not on the fourth (the median of theirs is 10: 14 allowed), and the
+    fifth, at 20 deg, is flagged against that own threshold."""
+    plan = [("rest", 1.5)] + [step for _ in range(5) for step in (("rep", 2.5, "both", 110.0), ("rest", 1.0))]
+    fifth = 1.5 + 4 * 3.5
+
+    def valgus(side, level):
+        pose = squat_pose(side, level)
+        t = np.arange(level.size) / RATE
+        pose["hip_adduction_r"] = np.where(t > fifth, 20.0, 10.0) * level / 110.0
+        return pose
+
+    overrides = {"compensation_own_reps": 3, "compensations.1.threshold_deg": 4.0}
+    result = run("deep_squat", plan, valgus, overrides=overrides.items())
+    flagged = [[p for p in rep.score.penalties if p.name == "knee_valgus_right"] for rep in result.reps]
+    assert len(flagged) == 5 and all(flagged[:3]) and not flagged[3]
+    assert flagged[4] and flagged[4][0].threshold == pytest.approx(14.0, abs=0.5)
 
 
 def test_tracking_gap_drops_the_repetition_and_waits_for_rest():

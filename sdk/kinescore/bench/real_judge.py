@@ -13,17 +13,21 @@ import numpy as np
 
 from kinescore.bench.real_files import primary_pair
 from kinescore.bench.real_sessions import Built, Truth
-from kinescore.exercise import Profile, RepCompleted, RepetitionDetector
+from kinescore.exercise import OwnHistory, Profile, RepCompleted, RepetitionDetector
 from kinescore.exercise.events import Event, SidesMismatch
 from kinescore.model import BodyModel
 
 
 def run_detector(
-    profile: Profile, model: BodyModel, times: np.ndarray, params: np.ndarray, earlier_durations: Sequence[float] = ()
+    profile: Profile, model: BodyModel, times: np.ndarray, params: np.ndarray, earlier: OwnHistory | None = None
 ) -> list[Event]:
     """Every event of the detector fed (n, n_params) parameters (NaN rows: no estimate) at `times`;
-    `earlier_durations`: the person's repetitions before (RepetitionDetector's own-tempo baseline)."""
-    detector = RepetitionDetector(profile, earlier_durations)
+    `earlier`: the person's repetitions before (RepetitionDetector's own-tempo/compensation baseline)."""
+    return feed(RepetitionDetector(profile, earlier), model, times, params)
+
+
+def feed(detector: RepetitionDetector, model: BodyModel, times: np.ndarray, params: np.ndarray) -> list[Event]:
+    """The events of `detector` fed (n, n_params) parameters at `times`, its stream finished."""
     names = model.coordinate_names
     events: list[Event] = []
     for t, row in zip(times, params, strict=True):
@@ -171,25 +175,26 @@ def segmented_rows(
 ) -> list[dict[str, Any]]:
     """One row per segmented file of one subject and device ((name, incorrect, times, params), correct files
     in order first): whether exactly one repetition was found, and the score of its largest. A profile
-    scoring tempo against the person's own (`tempo_own_reps` = N) has its baseline from the subject's first
-    correct files with N counted repetitions, as a session would from its first N: those files are marked
-    `calibration` (left out of the score validation) and every file is scored with their durations as
-    earlier ones."""
-    wanted = profile.exercise.tempo_own_reps
+    judging tempo or compensations against the person's own (`tempo_own_reps`, `compensation_own_reps` = N)
+    has its baseline from the subject's first correct files with N counted repetitions, as a session would
+    from its first N: those files are marked `calibration` (left out of the score validation) and every
+    file is scored with their repetitions as earlier ones."""
+    exercise = profile.exercise
+    wanted = max(exercise.tempo_own_reps, exercise.compensation_own_reps)
 
-    def found(times: np.ndarray, params: np.ndarray, earlier: Sequence[float]) -> list[RepCompleted]:
+    def found(times: np.ndarray, params: np.ndarray, earlier: OwnHistory | None) -> list[RepCompleted]:
         return [e for e in run_detector(profile, model, times, params, earlier) if isinstance(e, RepCompleted)]
 
     calibration: list[int] = []
-    earlier: list[float] = []
+    earlier = OwnHistory()
     for i, (_, incorrect, times, params) in enumerate(files):
-        if len(earlier) == wanted:
+        if len(earlier.durations) >= wanted:
             break
         if not incorrect:
             calibration.append(i)
-            whole = [r for r in found(times, params, ()) if not r.partial]
-            if whole:
-                earlier.append(max(whole, key=lambda r: r.amplitude).duration)
+            detector = RepetitionDetector(profile)
+            feed(detector, model, times, params)
+            earlier.extend(detector.history)
     rows = []
     for i, (name, incorrect, times, params) in enumerate(files):
         reps = found(times, params, earlier)

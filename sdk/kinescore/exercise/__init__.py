@@ -14,7 +14,7 @@ from kinescore.exercise.events import (
 )
 from kinescore.exercise.loading import builtin_ids, load_profile
 from kinescore.exercise.overrides import Overrides, parse_assignments
-from kinescore.exercise.reps import RepetitionDetector
+from kinescore.exercise.reps import OwnHistory, RepetitionDetector
 from kinescore.exercise.schema import Exercise, Profile, ProfileError
 from kinescore.exercise.signal import Signal
 from kinescore.filter.tuning import TuningProfile
@@ -29,6 +29,7 @@ __all__ = [
     "ProfileError",
     "RepCompleted",
     "RepStarted",
+    "OwnHistory",
     "RepetitionDetector",
     "Score",
     "SetCompleted",

@@ -57,7 +57,8 @@ from __future__ import annotations
 
 import math
 from bisect import bisect_left, bisect_right
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from statistics import median
 
 import numpy as np
@@ -68,6 +69,7 @@ from kinescore.exercise.events import Event, RepCompleted, SetCompleted, Side, S
 from kinescore.exercise.profile import SIDES_OF_MODE, Exercise, Profile
 from kinescore.exercise.scoring import (
     bilateral_symmetry,
+    compensation_excursions,
     compensation_penalties,
     ratio_symmetry,
     score_repetition,
@@ -102,6 +104,20 @@ def _limb_alone(limbs: Mapping[Side, float]) -> Side | None:
     return moved if other < ONE_LIMB_RATIO * limbs[moved] else None
 
 
+@dataclass
+class OwnHistory:
+    """A person's counted repetitions, in order: durations (s) and compensation excursions (deg, by
+    compensation name). What a profile that judges tempo or compensations against the person's own first
+    repetitions (`tempo_own_reps`, `compensation_own_reps`) compares a repetition with."""
+
+    durations: list[float] = field(default_factory=list)
+    excursions: list[dict[str, float]] = field(default_factory=list)
+
+    def extend(self, other: OwnHistory) -> None:
+        self.durations.extend(other.durations)
+        self.excursions.extend(other.excursions)
+
+
 class RepetitionDetector:
     """Finds repetitions of one exercise in a stream of joint angles and scores them.
 
@@ -110,13 +126,16 @@ class RepetitionDetector:
     time t. Events carry degrees.
     """
 
-    def __init__(self, profile: Profile | Exercise, earlier_durations: Sequence[float] = ()):
-        """`earlier_durations`: this person's counted repetitions before this stream (s, in order), for a
-        profile that scores tempo against the person's own (`tempo_own_reps`)."""
+    def __init__(self, profile: Profile | Exercise, earlier: OwnHistory | None = None):
+        """`earlier`: this person's counted repetitions before this stream (a calibration), for a profile
+        that judges tempo or compensations against the person's own; `history` adds this stream's."""
         self.exercise: Exercise = profile.exercise if isinstance(profile, Profile) else profile
         exercise = self.exercise
-        self._durations: list[float] = [float(d) for d in earlier_durations]
+        self.history = OwnHistory()
+        if earlier is not None:
+            self.history.extend(earlier)
         self._own_tempo: Exercise | None = None
+        self._own_excursions: dict[str, float] | None = None
         signals = exercise.repetition.signals
         # The left and right signals a 'both' profile may also name let each repetition's limbs be compared.
         # Only limbs with signals of their own: mirrored ones (a trunk tilt, a side lunge's knee difference)
@@ -291,12 +310,25 @@ class RepetitionDetector:
         counted, its tempo is the median of their durations (a person's own pace: UI-PRMD s01's correct
         deep squats take 2.1 s, s02's sit-to-stands 1.6 s against s01's 2.6 s)."""
         wanted = self.exercise.tempo_own_reps
-        if wanted == 0 or len(self._durations) < wanted:
+        if wanted == 0 or len(self.history.durations) < wanted:
             return self.exercise
         if self._own_tempo is None:
-            own = float(np.median(self._durations[:wanted]))
+            own = float(np.median(self.history.durations[:wanted]))
             self._own_tempo = self.exercise.model_copy(update={"tempo": own})
         return self._own_tempo
+
+    def _excursion_baseline(self) -> dict[str, float]:
+        """With `compensation_own_reps` = N, once N repetitions are counted: per compensation the median
+        of their excursions, which a repetition's must exceed by the threshold (the filter reads a
+        secondary joint of one person differently from another's: UI-PRMD s02's correct sit-to-stands
+        read 5-60 deg of hip adduction through the CEKF, s01's 0-7). Empty before, or without."""
+        wanted = self.exercise.compensation_own_reps
+        if wanted == 0 or len(self.history.excursions) < wanted:
+            return {}
+        if self._own_excursions is None:
+            first = self.history.excursions[:wanted]
+            self._own_excursions = {name: float(np.median([e[name] for e in first])) for name in first[0]}
+        return self._own_excursions
 
     def report(self, detector: SideDetector, rep: Rep, end: int, interrupted: bool) -> None:
         """The RepCompleted of a finished repetition: ROM, amplitude, limbs, score; counted unless partial."""
@@ -330,13 +362,15 @@ class RepetitionDetector:
             symmetry = ratio_symmetry(amplitude, peer_amplitude)
         else:
             symmetry = None
-        penalties = compensation_penalties(exercise, degrees, {c: float(v[0]) for c, v in degrees.items()})
+        excursions = compensation_excursions(exercise, degrees, {c: float(v[0]) for c, v in degrees.items()})
+        penalties = compensation_penalties(exercise, excursions, self._excursion_baseline())
         duration = self.time(end) - rep.t_start
         score = score_repetition(
             self._tempo_exercise(), judged_side, rom, duration, rep.held, symmetry, penalties, amplitude
         )
         if not partial:
-            self._durations.append(duration)
+            self.history.durations.append(duration)
+            self.history.excursions.append(excursions)
             self._counts[side] += 1
             self._last_amplitude[side] = amplitude
         self.emit(

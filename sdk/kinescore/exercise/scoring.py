@@ -71,21 +71,32 @@ def excursion(compensation: Compensation, change: np.ndarray | float) -> float:
     return float(np.max(np.abs(change), initial=0.0))
 
 
-def compensation_penalties(
+def compensation_excursions(
     exercise: Exercise, series_deg: Mapping[str, np.ndarray], reference_deg: Mapping[str, float]
+) -> dict[str, float]:
+    """Per compensation, how far its coordinate left its value at the start of the repetition (deg)."""
+    return {
+        c.name: round(excursion(c, np.asarray(series_deg[c.coordinate]) - reference_deg[c.coordinate]), 2)
+        for c in exercise.compensations
+    }
+
+
+def compensation_penalties(
+    exercise: Exercise, excursions: Mapping[str, float], baseline: Mapping[str, float] | None = None
 ) -> list[CompensationPenalty]:
-    """The compensations whose coordinate left its value at the start of the repetition by more than allowed."""
+    """The compensations whose excursion went beyond the threshold: beyond the person's own usual
+    excursion (`baseline`, deg by name) by it, where one is given."""
     penalties = []
     for compensation in exercise.compensations:
-        change = np.asarray(series_deg[compensation.coordinate]) - reference_deg[compensation.coordinate]
-        went = excursion(compensation, change)
-        if went > compensation.threshold_deg:
+        went = excursions[compensation.name]
+        allowed = compensation.threshold_deg + (baseline or {}).get(compensation.name, 0.0)
+        if went > allowed:
             penalties.append(
                 CompensationPenalty(
                     name=compensation.name,
                     coordinate=compensation.coordinate,
                     excursion=round(went, 2),
-                    threshold=compensation.threshold_deg,
+                    threshold=round(allowed, 2),
                     points=compensation.penalty,
                 )
             )
