@@ -92,6 +92,11 @@ def test_each_request_gets_one_answer_from_the_worker_of_its_sensor(cluster) -> 
             start_session(game, sensor_id=sensor, exercise="deep_squat", session_id=session_id)
 
 
+# A resumed session's filter starts afresh at the checkpoint: its repetitions end up to ~4 frames from the
+# offline filter's (0.13 s on seed 5 since the legs' lengths are learnt after 0.1 s of standing, b104d2f).
+RESUMED_T_END_S = 0.2
+
+
 def test_a_dead_workers_session_goes_on_elsewhere_with_its_repetitions(cluster) -> None:
     game, workers = cluster
     frames = scripted_frames("deep_squat", reps=4, seed=5)
@@ -139,7 +144,10 @@ def test_a_dead_workers_session_goes_on_elsewhere_with_its_repetitions(cluster) 
         [r.index for r in summary.reps] == [r.index for r in expected.reps] == sorted({r["index"] for r in reps.items})
     )
     assert summary.counted == expected.counted == 4
-    assert summary.frames == expected.frames
+    # The set ends with its last repetition, which the taker counts afresh with a filter of its own
+    # (started at the checkpoint): its repetitions end within RESUMED_T_END_S of the offline ones, and
+    # so does the set (30 frames a second).
+    assert abs(summary.frames - expected.frames) <= 30 * RESUMED_T_END_S, (summary.frames, expected.frames)
     # The repetitions before the move are the offline ones; those after, counted afresh, on the same frames.
     assert [r.score for r in summary.reps[: len(before)]] == [r.score for r in expected.reps[: len(before)]]
-    assert [r.t_end for r in summary.reps] == pytest.approx([r.t_end for r in expected.reps], abs=0.1)
+    assert [r.t_end for r in summary.reps] == pytest.approx([r.t_end for r in expected.reps], abs=RESUMED_T_END_S)
