@@ -15,6 +15,8 @@ above or beside the hip) but keeps its bend (docs/filter.md, "Real Kinect legs, 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from kinescore.filter.kernels import scalar_update
@@ -120,14 +122,15 @@ class LegPriors:
         with np.errstate(invalid="ignore"):
             grounded = lift <= CONTACT_LIFT_M  # not above the place (a first place taken mid-step is high)
         raised = ~grounded  # above the place, or no Kinect ankle at all
-        shank = np.linalg.norm(ankle - centres[legs[:, 1]], axis=1)
+        gated = self.knee_gate_m is not None
         for leg in np.flatnonzero(straight & self.planted):
+            shank = float(np.linalg.norm(ankle[leg] - centres[legs[leg, 1]])) if gated else np.nan
             if not np.isfinite(self.anchors[leg, 0]):
                 self.anchors[leg] = ankle[leg]
-                self.shanks[leg] = shank[leg]
+                self.shanks[leg] = shank
             elif grounded[leg]:  # the foot may land at a new place, at the same height or lower
                 self.anchors[leg] += weight * (ankle[leg] - self.anchors[leg])
-                self.shanks[leg] += weight * (shank[leg] - self.shanks[leg])
+                self.shanks[leg] += weight * (shank - self.shanks[leg])
         known = np.isfinite(self.anchors[:, 0])
         # A foot's place constrains its leg only with its hip in view: with the body gone (a tracking gap,
         # the person left) the places alone are no measurement of the person, and the frame is a prediction.
@@ -143,7 +146,7 @@ class LegPriors:
         # the anchor and the held lengths fix it, and the Kinect knee of a folded leg is 20-50 cm off.
         self.monitored = self.monitored_all.copy()
         self.monitored[legs[anchored, 1]] = False
-        if self.knee_gate_m is not None:
+        if gated:
             n_used -= self._leave_out_unreachable_knees(centres, usable, anchored)
         centres = centres.copy()
         n_used += int((~usable[rows]).sum())
@@ -168,7 +171,6 @@ class LegPriors:
         return int(unreachable.sum())
 
 
-UP = np.array([0.0, 1.0, 0.0])
 SPINE_BASE, HIP_RIGHT, HIP_LEFT = (MODEL_JOINT_CENTRES.index(n) for n in ("SpineBase", "HipRight", "HipLeft"))
 
 
@@ -181,15 +183,19 @@ def shift_spine_base(centres: np.ndarray, usable: np.ndarray, shift_m: tuple[flo
     SpineBase than on the Vicon (s01, 60 files), ~15° of pelvis tilt that the lumbar took up one for one
     (docs/filter.md, "Real Kinect legs, round 2"). Unchanged if a hip or the SpineBase is not usable.
     """
-    if not usable[[SPINE_BASE, HIP_RIGHT, HIP_LEFT]].all():
+    if not (usable[SPINE_BASE] and usable[HIP_RIGHT] and usable[HIP_LEFT]):
         return centres
-    right = centres[HIP_RIGHT] - centres[HIP_LEFT]
-    width = float(np.hypot(right[0], right[2]))
+    # Scalar arithmetic: it runs every frame, and numpy's per-call overhead on 3-vectors was ~20x this.
+    right_x = float(centres[HIP_RIGHT, 0] - centres[HIP_LEFT, 0])
+    right_z = float(centres[HIP_RIGHT, 2] - centres[HIP_LEFT, 2])
+    width = math.hypot(right_x, right_z)
     if width < 1e-6:
         return centres
-    forward = np.array([right[2], 0.0, -right[0]]) / width  # UP x right
+    forward = shift_m[0] / width  # forward = UP x right, normalised
     shifted = centres.copy()
-    shifted[SPINE_BASE] += shift_m[0] * forward + shift_m[1] * UP
+    shifted[SPINE_BASE, 0] += forward * right_z
+    shifted[SPINE_BASE, 1] += shift_m[1]
+    shifted[SPINE_BASE, 2] -= forward * right_x
     return shifted
 
 
