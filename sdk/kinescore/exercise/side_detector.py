@@ -376,7 +376,10 @@ class SideDetector:
         t_end = owner.time(end)
         self.last_end = end
         self.refractory_until = t_end + self.refractory
-        if self.peer is not None:
+        if self.peer is not None and self.reached_partial(rep, end):
+            # Only a movement of some size has a return that bends this side: after a fidget of the peer
+            # (UI-PRMD m04 s02: 28 deg of knee difference against a 30 deg partial) this side's signal
+            # well above its rest is its own lunge, begun while the fidget lasted, not a return.
             self.peer.peer_ended()
         if rep.provisional and (
             interrupted
