@@ -204,3 +204,62 @@ def test_the_clavicle_no_longer_takes_up_a_real_abduction(model: BodyModel) -> N
     assert peaks["off"][0] > 30.0  # the failure this prior is for
     assert peaks["on"][0] < 20.0
     assert peaks["on"][1] > peaks["off"][1] + 20.0  # the elevation the clavicle took is the arm's again
+
+
+def test_the_axial_rotation_error_is_the_turn_about_the_humerus_on_any_euler_split(model: BodyModel) -> None:
+    from kinescore.model.shoulder import axial_rotation_error, rotation_from_euler
+    from kinescore.model.tree import arm_triple
+
+    for side in ("r", "l"):
+        signs = np.asarray(arm_triple(model, side)[1], dtype=float)
+        # Arm hanging: the difference of the rotation angles.
+        hanging = np.radians([[5.0, 3.0, 10.0]])
+        turned = hanging + np.radians([[0.0, 0.0, 25.0]])
+        assert np.degrees(axial_rotation_error(turned, hanging, signs))[0] == pytest.approx(25.0, abs=1e-9)
+        # Abducted 90° (adduction -90°): flexion and rotation turn the humerus about the same axis. Two
+        # splits of one rotation differ by 40° in each angle and by nothing in the rotation.
+        abducted = np.radians([[30.0, -90.0, -20.0]])
+        found = [
+            np.radians([[30.0 + d, -90.0, -20.0 + s * d]])
+            for d in (40.0,)
+            for s in (-1.0, 1.0)
+            if np.allclose(rotation_from_euler(np.radians([30.0 + d, -90.0, -20.0 + s * d]), signs),
+                           rotation_from_euler(abducted[0], signs))
+        ]  # fmt: skip
+        assert len(found) == 1, side
+        assert abs(axial_rotation_error(found[0], abducted, signs)[0]) < 1e-9
+        # The other Euler branch of the same rotation: no error either; a real 15° turn is 15°.
+        twin = np.radians([[30.0 + 180.0, 180.0 - 60.0, -20.0 + 180.0]])
+        assert abs(axial_rotation_error(twin, np.radians([[30.0, 60.0, -20.0]]), signs)[0]) < 1e-9
+        off = np.radians([[30.0, -90.0, -5.0]])
+        assert abs(np.degrees(axial_rotation_error(off, abducted, signs))[0]) == pytest.approx(15.0, abs=1e-6)
+    assert np.isnan(axial_rotation_error(np.full((1, 3), np.nan), hanging, signs)[0])
+
+
+def test_evaluate_scores_arm_rot_by_the_rotation_for_every_method(model: BodyModel) -> None:
+    from types import SimpleNamespace
+
+    from kinescore.evaluation.uiprmd import _axially_scored, _one_euro_runs
+    from kinescore.model.tree import arm_triple
+
+    triple = arm_triple(model, "r")[0]
+    n = 40
+    reference = np.tile(model.neutral(), (n, 1))
+    reference[:, triple] = np.radians([40.0, -88.0, -30.0])  # abducted: the split is ill-conditioned
+    trial = SimpleNamespace(reference_params=reference, times=np.arange(n) / 30.0)
+    # The same arm split otherwise (flexion and rotation 25° apart, the same turn about the humerus axis
+    # to 0.1°), plus a real 10° axial turn from frame 20 on.
+    estimate = reference.copy()
+    estimate[:, triple] = np.radians([65.0, -88.0, -5.0])
+    estimate[20:, triple[2]] += np.radians(10.0)
+    scored = np.degrees(_axially_scored(estimate, trial, model, "arm_rot_r") - reference[:, triple[2]])
+    euler = np.degrees(estimate[:, triple[2]] - reference[:, triple[2]])
+    assert np.all(np.abs(euler[:20]) > 20.0) and np.all(np.abs(scored[:20]) < 1.5)
+    assert np.allclose(scored[20:] - scored[:20].mean(), 10.0, atol=0.5)
+    # The One-Euro baseline filters the geometric shoulder's three angles, then is scored the same way.
+    geometric = [{"arm_rot_r": estimate[:, triple[2]]}]
+    smoothed = _one_euro_runs(
+        geometric, [trial], {"min_cutoff_hz": 1.0, "beta": 0.0, "d_cutoff_hz": 1.0}, model, [estimate]
+    )
+    offset = np.degrees(smoothed[0]["arm_rot_r"] - reference[:, triple[2]])
+    assert np.all(np.abs(offset[:20]) < 1.5)

@@ -17,7 +17,14 @@ is reported under "excluded_repetitions" / "reference_check" and left out of eve
 - "one_euro": those smoothed by the One-Euro filter, standard parameters; "one_euro_best": the best
   (lowest mean RMSD) of a small sweep, chosen on the evaluated repetitions themselves (optimistic).
 Every method is scored on the same frames: per repetition and joint, those where the reference and
-every method that has the joint are finite.
+every method that has the joint are finite. The humerus's axial rotation (`arm_rot_r/l`) is scored by
+the rotation, for every method alike: the estimate's series is the reference's angle plus the rotation
+about the humerus's own axis from the reference shoulder to the estimated one
+(model.shoulder.axial_rotation_error). With the arm hanging that is the angle's own difference; with
+the arm abducted 90° (the shoulder rotation, m09: the reference's adduction at 87–100° on s02) the
+Z-X-Y split of one rotation into flexion and rotation is ill-conditioned for reference and estimate
+alike, and the difference of the angles measured that split (s02 right arm: CEKF 48.6° by the angle,
+13.6° by the rotation; raw geometric 58.8° / 8.2°), not the arm.
 SPM (paper Fig. 6): a paired t-test (spm1d) of |optimal - reference| against |classical - reference|
 on time-normalised repetitions (101 samples).
 """
@@ -40,6 +47,8 @@ from kinescore.exercise.derived import ALL_DERIVED
 from kinescore.exercise.profile import TuningProfile
 from kinescore.filter import FilterTuning
 from kinescore.model import BodyModel
+from kinescore.model.shoulder import axial_rotation_error
+from kinescore.model.tree import arm_triple
 from kinescore.reference.align import time_normalise
 from kinescore.reference.angles import derived_series
 from kinescore.reference.quality import ReferenceQuality, reference_quality
@@ -55,6 +64,8 @@ KINECT_HINGES: dict[str, tuple[int, int]] = {
     "elbow_flex_r": (12, 13),
     "elbow_flex_l": (8, 9),
 }
+# Joints scored by the rotation rather than by their Euler angle (module doc), and their side.
+AXIAL_ROTATIONS: dict[str, str] = {"arm_rot_r": "r", "arm_rot_l": "l"}
 PAPER_TABLE1 = {
     "optimal": {"mean_rmsd_deg": 9.7, "mean_cc": 0.80},
     "classical": {"mean_rmsd_deg": 16.4, "mean_cc": 0.70},
@@ -164,17 +175,22 @@ def evaluate_uiprmd(
     series: dict[str, Series] = {
         m: [{j: _angle(run, model, j) for j in joints} for run in runs] for m, runs in estimates.items()
     }
-    series["one_euro"] = [{j: one_euro(g[j], t.times, **ONE_EURO_STANDARD) for j in joints} for g, t in zip(series["geometric"], trials, strict=True)]  # fmt: skip
+    for joint in (j for j in joints if j in AXIAL_ROTATIONS):
+        for method, runs in estimates.items():
+            for i, (run, trial) in enumerate(zip(runs, trials, strict=True)):
+                series[method][i][joint] = _axially_scored(run, trial, model, joint)
+    geometric_params = estimates["geometric"]
+    series["one_euro"] = _one_euro_runs(series["geometric"], trials, ONE_EURO_STANDARD, model, geometric_params)
     kinect_joints = [j for j in joints if j in KINECT_HINGES]
     own = [kinect_own_angles(t.kinect_angles, t.kinect_positions) if t.kinect_angles else {} for t in trials]
     if kinect_joints and any(own):
         series["kinect"] = [{j: o[j] for j in kinect_joints if j in o} for o in own]
     _on_common_frames(series, references, joints)
     per_method = {m: _per_repetition(runs, references) for m, runs in series.items()}
-    sweep = _one_euro_sweep(series["geometric"], trials, references, track)
+    sweep = _one_euro_sweep(series["geometric"], trials, references, model, geometric_params, track)
     best = min(sweep, key=lambda row: (row["mean_rmsd_deg"] is None, row["mean_rmsd_deg"] or 0.0))
     per_method["one_euro_best"] = _per_repetition(
-        _one_euro_runs(series["geometric"], trials, best["parameters"]), references
+        _one_euro_runs(series["geometric"], trials, best["parameters"], model, geometric_params), references
     )
 
     names = [t.name for t in trials]
@@ -218,21 +234,51 @@ def evaluate_uiprmd(
     return result
 
 
-def _one_euro_runs(geometric: Series, trials: Sequence[PairedTrial], parameters: dict[str, float]) -> Series:
-    """The One-Euro filter of the geometric angles; NaN where the geometric ones were set NaN (common frames)."""
-    return [
-        {j: np.where(np.isfinite(g[j]), one_euro(g[j], t.times, **parameters), np.nan) for j in g}
-        for g, t in zip(geometric, trials, strict=True)
-    ]
+def _axially_scored(params: np.ndarray, trial: PairedTrial, model: BodyModel, joint: str) -> np.ndarray:
+    """(n,) an `AXIAL_ROTATIONS` joint of a method's (n, n_params) parameters as scored: the reference's angle
+    plus the rotation about the humerus's axis from the reference shoulder to the method's."""
+    triple, signs = arm_triple(model, AXIAL_ROTATIONS[joint])
+    reference = trial.reference_params[:, triple]
+    return reference[:, 2] + axial_rotation_error(params[:, triple], reference, signs)
+
+
+def _one_euro_runs(
+    geometric: Series,
+    trials: Sequence[PairedTrial],
+    parameters: dict[str, float],
+    model: BodyModel,
+    geometric_params: Sequence[np.ndarray],
+) -> Series:
+    """The One-Euro filter of the geometric angles; NaN where the geometric ones were set NaN (common
+    frames). An `AXIAL_ROTATIONS` joint: each angle of its shoulder filtered, then scored by the rotation."""
+    runs = []
+    for g, t, params in zip(geometric, trials, geometric_params, strict=True):
+        run = {}
+        for j in g:
+            if j in AXIAL_ROTATIONS:
+                smoothed = params.copy()
+                for column in arm_triple(model, AXIAL_ROTATIONS[j])[0]:
+                    smoothed[:, column] = one_euro(params[:, column], t.times, **parameters)
+                estimate = _axially_scored(smoothed, t, model, j)
+            else:
+                estimate = one_euro(g[j], t.times, **parameters)
+            run[j] = np.where(np.isfinite(g[j]), estimate, np.nan)
+        runs.append(run)
+    return runs
 
 
 def _one_euro_sweep(
-    geometric: Series, trials: Sequence[PairedTrial], references: Series, track: Track = no_progress
+    geometric: Series,
+    trials: Sequence[PairedTrial],
+    references: Series,
+    model: BodyModel,
+    geometric_params: Sequence[np.ndarray],
+    track: Track = no_progress,
 ) -> list[dict[str, Any]]:
     """Every ONE_EURO_SWEEP setting on the same frames: {"parameters", "mean_rmsd_deg", "mean_cc"}."""
     rows = []
     for parameters in track(ONE_EURO_SWEEP, "One-Euro sweep"):
-        reps = _per_repetition(_one_euro_runs(geometric, trials, parameters), references)
+        reps = _per_repetition(_one_euro_runs(geometric, trials, parameters, model, geometric_params), references)
         summary = summarise(method_result("one_euro", [t.name for t in trials], reps))
         rows.append(
             {"parameters": parameters, "mean_rmsd_deg": summary["mean_rmsd_deg"], "mean_cc": summary["mean_cc"]}

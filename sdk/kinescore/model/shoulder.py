@@ -283,3 +283,21 @@ def elevation_and_gradient(p: np.ndarray, signs: np.ndarray, spherical: bool) ->
     for k in range(3):
         gradient[k] = -gradient[k] / (2.0 * h) / sine
     return elevation, gradient
+
+
+def axial_rotation_error(estimate: np.ndarray, reference: np.ndarray, signs: np.ndarray) -> np.ndarray:
+    """(n,) the rotation (rad) about the humerus's own axis that takes the `reference` shoulder to the
+    `estimate` (both (n, 3) Z-X-Y triples in the signed axes): the child-frame Y component of
+    log(R_refᵀ R_est), signed as the rotation angle. With the arm hanging it is the difference of the
+    rotation angles; at ±90° adduction, where the Z-X-Y split of a rotation into flexion and rotation is
+    ill-conditioned (both turn the humerus about its own axis), it is the error of their defined sum or
+    difference. NaN where either triple is not finite."""
+    out = np.full(len(estimate), np.nan)
+    signs = np.ascontiguousarray(signs, dtype=float)
+    for i in range(len(estimate)):
+        if np.isfinite(estimate[i]).all() and np.isfinite(reference[i]).all():
+            turn = rotation_from_euler(np.ascontiguousarray(reference[i]), signs).T @ rotation_from_euler(
+                np.ascontiguousarray(estimate[i]), signs
+            )
+            out[i] = signs[2] * vector_from_rotation(np.ascontiguousarray(turn))[1]
+    return out
