@@ -156,6 +156,30 @@ def test_one_frame_fit_keeps_inside_limits_and_skips_missing_centres(model: Body
         model.default_lengths(175.0)
 
 
+@pytest.mark.parametrize("shoulder", ["euler", "exp"])
+def test_a_fit_without_a_limbs_end_converges_and_leaves_what_it_cannot_see_at_the_start(shoulder: str) -> None:
+    # Without the left elbow and wrist, the left arm's angles, elbow and segment lengths move no centre the
+    # fit sees: fitted anyway they kept trf from ever meeting its tolerances (500 evaluations, 0.5 s).
+    model = BodyModel.shared("lumbar3", shoulder)
+    truth = random_feasible_pose(model, np.random.default_rng(11))
+    centres = model.positions(truth)
+    hidden = [MODEL_JOINT_CENTRES.index(n) for n in ("ElbowLeft", "WristLeft")]
+    centres[hidden] = np.nan
+    seen = np.isfinite(centres).all(axis=1)
+    start = model.neutral()
+    fit = fit_frame(model, centres, start=start)
+    assert fit.success, fit.message
+    assert fit.rms_m < 1e-6
+    unseen = ~model.moved_parameters(seen)
+    names = {*model.coordinate_names, *model.length_names}
+    arm = {"arm_flex_l", "arm_add_l", "arm_rot_l", "elbow_flex_l", "upper_arm_l", "forearm_l"} & names
+    assert {[*model.coordinate_names, *model.length_names][i] for i in np.flatnonzero(unseen)} == arm
+    np.testing.assert_array_equal(fit.params[unseen], start[unseen])
+    # The structure agrees with the Jacobian: a parameter it calls unseen has a zero column for the seen centres.
+    jacobian = model.kinematics(fit.params).jacobian[np.repeat(seen, 3)]
+    assert not np.abs(jacobian[:, unseen]).any()
+
+
 def test_shoulder_elevation_is_the_same_on_both_euler_branches(model: BodyModel) -> None:
     from kinescore.model import derived_angles
 

@@ -219,6 +219,19 @@ class BodyModel:
     def length_index(self, name: str) -> int:
         return self._length_index[name]
 
+    def moved_parameters(self, centres: np.ndarray) -> np.ndarray:
+        """(n_params,) bool: the parameters that move at least one of the joint centres `centres` ((15,)
+        bool), i.e. the coordinates and lengths on those centres' chains. From the tree's structure, so
+        the same in every pose (a rotation whose axis passes through its centres still counts)."""
+        tree = self.tree
+        columns = tree.source[tree.support[np.asarray(centres, dtype=bool)].any(axis=0)]
+        moved = np.zeros(self.n_params, dtype=bool)
+        moved[columns[columns < self.n_params]] = True
+        for params, first in zip(tree.ball_params, tree.ball_columns, strict=True):  # a ball's temporary columns
+            if np.any((columns >= first) & (columns < first + 3)):
+                moved[params] = True
+        return moved
+
     def default_lengths(self, height_m: float = DEFAULT_HEIGHT_M) -> np.ndarray:
         """Segment lengths from body height by the anthropometric table (model.coordinates.SEGMENTS)."""
         if not (0.5 < height_m < 2.5):

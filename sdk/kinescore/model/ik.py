@@ -82,18 +82,28 @@ def fit_frame(
     # trf needs a strictly feasible start.
     margin = 1e-7 * np.maximum(upper - lower, 1e-6)
     x0 = np.clip(x0, lower + margin, upper - margin)
+    # Only what the usable centres see is fitted; the rest keeps its start (an arm without its elbow and
+    # wrist keeps the neutral pose). Fitted too, such parameters never let trf's tolerances be met: it ran to
+    # max_nfev, 0.5 s a fit instead of 20 ms, on the frame thread of a live service. With every chain seen,
+    # `free` is every parameter and the fit is the same as without it, bit for bit.
+    free = np.flatnonzero(model.moved_parameters(usable))
 
-    def residual(x: np.ndarray) -> np.ndarray:
-        return model.kinematics(x).positions[usable].ravel() - target
+    def full(x_free: np.ndarray) -> np.ndarray:
+        x = x0.copy()
+        x[free] = x_free
+        return x
 
-    def jacobian(x: np.ndarray) -> np.ndarray:
-        return model.kinematics(x).jacobian[rows]
+    def residual(x_free: np.ndarray) -> np.ndarray:
+        return model.kinematics(full(x_free)).positions[usable].ravel() - target
+
+    def jacobian(x_free: np.ndarray) -> np.ndarray:
+        return model.kinematics(full(x_free)).jacobian[np.ix_(rows, free)]
 
     sol = least_squares(
         residual,
-        x0,
+        x0[free],
         jac=jacobian,
-        bounds=(lower, upper),
+        bounds=(lower[free], upper[free]),
         method="trf",
         x_scale="jac",
         ftol=tolerance,
@@ -102,4 +112,4 @@ def fit_frame(
         max_nfev=500,
     )
     rms = float(np.sqrt(np.mean(sol.fun**2) * 3.0)) if sol.fun.size else float("nan")
-    return FitResult(sol.x, rms, int(usable.sum()), bool(sol.success), str(sol.message))
+    return FitResult(full(sol.x), rms, int(usable.sum()), bool(sol.success), str(sol.message))
