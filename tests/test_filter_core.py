@@ -291,3 +291,37 @@ def test_a_real_kinect_recording_is_filtered_without_spurious_restarts(model: Bo
     assert all(np.isfinite(o.params).all() and np.isfinite(o.nis) for o in run.outputs[1:])
     lengths = run.outputs[-1].params[model.n_coords :]
     assert np.all((lengths > 0.03) & (lengths < 0.7))
+
+
+# In a fresh process: warm_up, then sessions of every shipped profile; no compiled function may gain a
+# signature afterwards (a kernel compiled or loaded from numba's cache on a live worker's frame thread).
+WARM_UP_COVERS = """
+import numba
+from kinescore.filter.cekf import warm_up
+warm_up()
+from kinescore.exercise import builtin_ids
+from kinescore.filter import kernels, occlusion
+from kinescore.model import body, shoulder
+from kinescore.session import Session
+from kinescore.transport.sensor import scripted_frames
+def compiled():
+    return {f"{m.__name__}.{n}": len(d.signatures) for m in (kernels, occlusion, shoulder, body)
+            for n, d in vars(m).items() if isinstance(d, numba.core.registry.CPUDispatcher)}
+before = compiled()
+scripts = [scripted_frames(s, reps=1, seed=0)[:45] for s in ("deep_squat", "shoulder_abduction")]
+for profile in builtin_ids():
+    for frames in scripts:
+        session = Session(profile)
+        for frame in frames:
+            session.push(frame)
+print(sorted(name for name, n in compiled().items() if n != before.get(name)))
+"""
+
+
+def test_warm_up_compiles_every_kernel_a_shipped_profile_steps_with() -> None:
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", WARM_UP_COVERS], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip() == "[]"  # the functions first compiled (or loaded) only after warm_up

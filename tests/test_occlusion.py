@@ -94,5 +94,6 @@ def test_a_hidden_still_arm_is_not_followed_on_a_real_side_on_recording():
         model,
     )
     assert np.nanmax(followed) > 60.0  # without the test the filter follows the guess
-    # With it the arm stays down (the Vicon arm of this repetition: 10-12°) from the first second on.
-    assert np.nanmax(shown[30:]) < 20.0 and np.nanmax(shown[30:]) - np.nanmin(shown[30:]) < 5.0
+    # With it the arm stays down (the Vicon arm of this repetition: 10-12°) from the first frame on: a
+    # hidden arm starts at rest (the one-frame fit had nothing of it), so it does not jump there either.
+    assert np.nanmax(shown) < 20.0 and np.nanmax(shown) - np.nanmin(shown) < 5.0

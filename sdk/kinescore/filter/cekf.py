@@ -207,6 +207,8 @@ class ConstrainedEKF:
             x = self.bounds.project(x).state
         self.x, self.P = x, p
         self._prefer_anatomical_branches()
+        if self._hidden_arms is not None:
+            self._hidden_arms.start(self.x)
         if self._girdle is not None:
             self._girdle.start(self.x)
         self.t = self._last_measured_t = t

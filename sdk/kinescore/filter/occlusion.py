@@ -126,6 +126,11 @@ class HiddenArms:
                     dropped += 1
         return centres, dropped
 
+    def start(self, x: np.ndarray) -> None:
+        """A (re)initialised state's hidden sides at rest: the one-frame fit had nothing of them."""
+        for side in np.flatnonzero(self.hidden):
+            x[self._coordinates[side]] = self._rest
+
     def update(self, x: np.ndarray, p: np.ndarray) -> None:
         """The hidden sides' rest pseudo-measurements, in place on the posterior (x, P)."""
         for side in np.flatnonzero(self.hidden):
