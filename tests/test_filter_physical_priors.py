@@ -262,3 +262,22 @@ def test_a_kinect_knee_the_planted_shank_cannot_reach_is_left_out(model: BodyMod
     # ... left out, the hip, the foot's place and the held lengths keep the leg (measured 8.3°, 4.5°).
     assert error_deg(gated, "hip_flexion_r") < 0.8 * error_deg(planted, "hip_flexion_r")
     assert error_deg(gated, "knee_angle_r") < 0.6 * error_deg(planted, "knee_angle_r")
+
+
+def test_the_lumbar_prior_gives_the_trunks_lean_to_the_pelvis(model: BodyModel) -> None:
+    # The Kinect's SpineBase 1.1 cm forward and 0.6 cm low relative to the hips (no shift): followed, the pelvis
+    # tilts 31° and the lumbar and hips take it up; held near neutral, the lumbar leaves the pelvis with the trunk.
+    pose = model.neutral()
+    times = np.arange(0.0, 2.0, 1.0 / RATE)
+    centres = np.tile(model.positions(pose), (times.size, 1, 1))
+    centres[:, MODEL_JOINT_CENTRES.index("SpineBase")] += np.array([0.011, -0.0058, 0.0])
+
+    def errors_deg(tuning: _FilterTuning) -> dict[str, float]:
+        out = _run(model, tuning, times, centres)[-1]
+        names = ("pelvis_tilt", "lumbar_extension", "hip_flexion_r")
+        return {n: float(np.degrees(abs(out.params[model.index(n)] - pose[model.index(n)]))) for n in names}
+
+    followed, held = errors_deg(_FilterTuning()), errors_deg(_FilterTuning(lumbar_prior_sd_deg=10.0))
+    for name in ("pelvis_tilt", "lumbar_extension", "hip_flexion_r"):
+        assert followed[name] > 20.0  # measured 31.5°, 31.2°, 30.0°
+        assert held[name] < 0.4 * followed[name]  # measured 8.4°, 7.0°, 9.5°

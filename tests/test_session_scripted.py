@@ -58,15 +58,13 @@ COUNT_FAILS: dict[str, str] = {
 STILL_FAILS: dict[str, str] = {}
 # Measured with the SpineBase shift on deep_squat and sit_to_stand (the Kinect's offset, which the kinect preset's
 # session offsets carry too: the scripted pelvis tilt RMS error fell 29 -> 21° in deep_squat's counted session,
-# which now passes, and 25 -> 15° in sit_to_stand's; sitting still for 10 s is no longer counted).
+# which now passes, and 25 -> 15° in sit_to_stand's; sitting still for 10 s is no longer counted). sit_to_stand's
+# mid start, lost with the shift alone (one long partial), is counted again with the neutral-lumbar prior
+# (pelvis tilt RMS error 20 -> 6°, lumbar 23 -> 8°, knees 17 / 25°).
 START_FAILS: dict[tuple[str, str], str] = {
     ("deep_squat", "walk_in"): "filter: standing, the CEKF's knee flexion reads 20–30° (scripted 3°; this session's "
     "drawn Kinect offsets put its raw standing knees at 20–40°), so the first squat's end level is not reached and "
     "2 of 3 are counted; without the shift one frame at 1.4° closed it",
-    ("sit_to_stand", "mid"): "filter: seated, the CEKF's knee flexion reads 40–80° (scripted 90°) from the second "
-    "sitting on and 105–140° in the lead's: one partial repetition 2.3–19.2 s is counted. The detector on the true "
-    "angles counts three, each from standing (0.2, 5.5, 10.1 s); without the shift the filter's were the same "
-    "(0.4, 5.5, 10.6 s)",
 }
 
 

@@ -69,7 +69,12 @@ _LEGS: dict[str, dict[str, object]] = {
         "spine_base_shift_m": (-0.011, 0.0058),
     },
     "deep_squat": {"restart_from": "geometric", "spine_base_shift_m": (-0.011, 0.0058)},
-    "sit_to_stand": {"spine_base_shift_m": (-0.011, 0.0058), "length_learning_s": 0.1, "planted_knee_gate_m": 0.05},
+    "sit_to_stand": {
+        "spine_base_shift_m": (-0.011, 0.0058),
+        "length_learning_s": 0.1,
+        "planted_knee_gate_m": 0.05,
+        "lumbar_prior_sd_deg": 10.0,
+    },
     "inline_lunge": {"restart_from": "geometric", "spine_base_shift_m": (-0.011, 0.0058)},
 }
 for _profile_id, _settings in _LEGS.items():

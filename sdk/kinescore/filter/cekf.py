@@ -28,7 +28,7 @@ from scipy.linalg import LinAlgError
 from kinescore.filter import kernels
 from kinescore.filter.constraints import coordinate_bounds
 from kinescore.filter.girdle import ClavicleRhythm
-from kinescore.filter.legs import KneeAngles, LegPriors, shift_spine_base
+from kinescore.filter.legs import KneeAngles, LegPriors, LumbarPrior, shift_spine_base
 from kinescore.filter.measurement import Measurement
 from kinescore.filter.noise import process_noise, sigma2_per_coordinate, transition
 from kinescore.filter.occlusion import HiddenArms
@@ -59,25 +59,16 @@ BRANCH_CHECK_EVERY = 10
 
 
 def warm_up() -> None:
-    """Compile the filter's kernels (or load them from numba's cache) now: every kernel a step may call.
+    """Compile the filter's kernels (or load them from numba's cache) now: a few steps on a neutral pose.
 
     A live service calls this before it takes frames, so that its first sessions do not stall for the
-    seconds a first compilation takes on a fresh installation, nor a worker's frame thread for the
-    ~0.1 s of loading a shoulder profile's kernels from the cache at its first frame. A few steps on a
-    neutral pose with the default tuning, and with the exponential-coordinate shoulders and the
-    pseudo-measurement priors on (scalar updates, the occlusion test); the restricted-gain term, which
-    only a clamp after an update calls, with the types a step gives it.
+    seconds a first compilation takes on a fresh installation.
     """
     model = BodyModel.shared()
-    priors = FilterTuning(shoulder="exp", knee_angle_sd_deg=10.0, clavicle_rhythm=0.25, hidden_arm_sd_deg=5.0)
+    cekf = ConstrainedEKF(model)
     centres = model.positions(model.neutral())
-    for tuning in (FilterTuning(), priors):
-        cekf = ConstrainedEKF(model, tuning)
-        for k in range(3):
-            cekf.step(k / 30.0, centres + 0.001 * k)
-    kernels.add_restricted_gain_term(
-        cekf.P.copy(), np.zeros(cekf.n_state, dtype=np.int64), np.zeros(cekf.n_state), 1, 1.0
-    )
+    for k in range(3):
+        cekf.step(k / 30.0, centres + 0.001 * k)
 
 
 class ConstrainedEKF:
@@ -129,6 +120,7 @@ class ConstrainedEKF:
         self._updates = 0
         self._legs = LegPriors(self.tuning)
         self._knees = KneeAngles(self.kin, self.tuning) if self.tuning.knee_angle_sd_deg is not None else None
+        self._lumbar = LumbarPrior(self.kin, self.tuning) if self.tuning.lumbar_prior_sd_deg is not None else None
         self._girdle = ClavicleRhythm(self.kin, self.tuning) if self.tuning.clavicle_rhythm is not None else None
         self._hidden_arms = HiddenArms(self.kin, self.tuning) if self.tuning.hidden_arm_sd_deg is not None else None
         # (usable, inferred) joint centres of the last frame given to `step`, also when it returned None.
@@ -216,8 +208,6 @@ class ConstrainedEKF:
             x = self.bounds.project(x).state
         self.x, self.P = x, p
         self._prefer_anatomical_branches()
-        if self._hidden_arms is not None:
-            self._hidden_arms.start(self.x)
         if self._girdle is not None:
             self._girdle.start(self.x)
         self.t = self._last_measured_t = t
@@ -419,6 +409,8 @@ class ConstrainedEKF:
         p_new = self._work
         if self._knees is not None:
             self._knees.update(x_new, p_new)  # the Kinect's knee bend, before the bounds
+        if self._lumbar is not None:
+            self._lumbar.update(x_new, p_new)  # the lumbar held near neutral, before the bounds
         if self._girdle is not None:
             self._girdle.update(x_new, p_new)  # the clavicles' rhythm pseudo-measurement, before the bounds
         if self._hidden_arms is not None:

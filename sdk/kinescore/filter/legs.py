@@ -236,3 +236,27 @@ class KneeAngles:
             if np.isfinite(angle):
                 knee = self.knees[leg : leg + 1]
                 scalar_update(x, p, knee, self._unit_row, float(angle - x[knee[0]]), self.variance)
+
+
+class LumbarPrior:
+    """The neutral-lumbar prior (FilterTuning.lumbar_prior_sd_deg): each update also measures lumbar_extension = 0
+    with that SD, a scalar Kalman update (a soft constraint as a pseudo-measurement, as KneeAngles).
+
+    The pelvis tilt is seen only through the Kinect hips' place relative to its SpineBase, a 4 cm lever that the
+    Kinect gets wrong by a centimetre or two (13-35° of tilt, docs/filter.md), while the trunk's inclination is
+    tracked within 2-7°. Held near neutral, the lumbar leaves the trunk's lean to the pelvis and so to hip flexion
+    (in squats and sit-to-stand the reference lumbar moves by an SD of 7-14°)."""
+
+    def __init__(self, kin: BodyModel, tuning: FilterTuning) -> None:
+        if tuning.lumbar_prior_sd_deg is None:
+            raise ValueError("LumbarPrior needs tuning.lumbar_prior_sd_deg (None turns the prior off)")
+        try:
+            self.lumbar = np.array([kin.index("lumbar_extension")], dtype=np.intp)
+        except KeyError as error:
+            raise ValueError(f"lumbar_prior_sd_deg needs a model with lumbar_extension: {error}") from None
+        self.variance = float(np.radians(tuning.lumbar_prior_sd_deg) ** 2)
+        self._unit_row = np.ones(1)
+
+    def update(self, x: np.ndarray, p: np.ndarray) -> None:
+        """In place on the posterior (x, P): H = the lumbar extension's unit row, measured 0."""
+        scalar_update(x, p, self.lumbar, self._unit_row, float(-x[self.lumbar[0]]), self.variance)

@@ -245,6 +245,13 @@ class FilterTuning(_Strict):
         "the raw hip-knee-ankle angle of its tracked Kinect centres, with this SD (°); the Kinect keeps a raised leg's "
         "bend where it loses its direction (a leg pointing at the camera: filter.legs)",
     )
+    lumbar_prior_sd_deg: float | None = Field(
+        None,
+        gt=0.0,
+        description="neutral-lumbar prior (None = off): each update also measures lumbar_extension = 0 with this SD "
+        "(°), so that the trunk's lean, which the Kinect tracks well, goes to the pelvis tilt, which it does not "
+        "(filter.legs.LumbarPrior)",
+    )
     clavicle_rhythm: float | None = Field(
         None,
         ge=0.0,
