@@ -59,16 +59,25 @@ BRANCH_CHECK_EVERY = 10
 
 
 def warm_up() -> None:
-    """Compile the filter's kernels (or load them from numba's cache) now: a few steps on a neutral pose.
+    """Compile the filter's kernels (or load them from numba's cache) now: every kernel a step may call.
 
     A live service calls this before it takes frames, so that its first sessions do not stall for the
-    seconds a first compilation takes on a fresh installation.
+    seconds a first compilation takes on a fresh installation, nor a worker's frame thread for the
+    ~0.1 s of loading a shoulder profile's kernels from the cache at its first frame. A few steps on a
+    neutral pose with the default tuning, and with the exponential-coordinate shoulders and the
+    pseudo-measurement priors on (scalar updates, the occlusion test); the restricted-gain term, which
+    only a clamp after an update calls, with the types a step gives it.
     """
     model = BodyModel.shared()
-    cekf = ConstrainedEKF(model)
+    priors = FilterTuning(shoulder="exp", knee_angle_sd_deg=10.0, clavicle_rhythm=0.25, hidden_arm_sd_deg=5.0)
     centres = model.positions(model.neutral())
-    for k in range(3):
-        cekf.step(k / 30.0, centres + 0.001 * k)
+    for tuning in (FilterTuning(), priors):
+        cekf = ConstrainedEKF(model, tuning)
+        for k in range(3):
+            cekf.step(k / 30.0, centres + 0.001 * k)
+    kernels.add_restricted_gain_term(
+        cekf.P.copy(), np.zeros(cekf.n_state, dtype=np.int64), np.zeros(cekf.n_state), 1, 1.0
+    )
 
 
 class ConstrainedEKF:
@@ -208,6 +217,8 @@ class ConstrainedEKF:
             x = self.bounds.project(x).state
         self.x, self.P = x, p
         self._prefer_anatomical_branches()
+        if self._hidden_arms is not None:
+            self._hidden_arms.start(self.x)
         if self._girdle is not None:
             self._girdle.start(self.x)
         self.t = self._last_measured_t = t
