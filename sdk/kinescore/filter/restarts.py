@@ -14,7 +14,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.linalg import eigh
 from scipy.linalg.lapack import dpotrf
-from scipy.stats import chi2
+from scipy.special import gammaincinv
 
 from kinescore.filter.constraints import Bounds
 from kinescore.filter.tuning import FilterTuning
@@ -131,7 +131,9 @@ def prefer_anatomical_branches(
 
 @lru_cache(maxsize=256)
 def _nis_threshold(quantile: float, n_measurements: int) -> float:
-    return float(chi2.ppf(quantile, n_measurements) / n_measurements)
+    # The χ² quantile as scipy.stats.chi2.ppf computes it (2 P⁻¹(k/2, q), equal bit for bit), without importing
+    # scipy.stats (~0.5 s; a live service imports before it takes its first frame).
+    return float(2.0 * gammaincinv(n_measurements / 2.0, quantile) / n_measurements)
 
 
 def _threshold(value: float | None, unit: str = "") -> str:
