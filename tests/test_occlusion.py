@@ -62,6 +62,12 @@ def test_the_far_arm_of_a_person_turned_side_on_is_behind_the_trunk():
     usable = np.ones(len(MODEL_JOINT_CENTRES), dtype=np.bool_)
     facing = _standing(0.0)
     assert hidden_sides(facing, usable).tolist() == [False, False]
+    # Facing the camera (or turned 25°) nothing is hidden, even an elbow hanging within the trunk's width
+    # and behind its middle (the scripted sessions' arms: 12 cm from the spine).
+    for yaw in (0.0, 25.0, -25.0):
+        close = _standing(yaw)
+        close[I["ElbowLeft"]] = _standing(yaw)[I["SpineBase"]] + np.array([-0.04, 0.17, -0.12])
+        assert hidden_sides(close, usable).tolist() == [False, False], yaw
     side_on = _standing(70.0)
     assert hidden_sides(side_on, usable).tolist() == [False, True]  # right toward the camera, left hidden
     assert behind_trunk(side_on, side_on[I["ElbowLeft"]])

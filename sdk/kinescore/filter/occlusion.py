@@ -38,6 +38,9 @@ TRUNK_HALF_DEPTH_M = 0.10
 # The trunk's cylinder reaches this far below the SpineBase and above the SpineShoulder.
 TRUNK_MARGIN_M = 0.05
 HIDDEN_ELBOW_REST_DEG = 20.0
+# Only a trunk turned at least this far from facing the camera hides an arm: facing it (UI-PRMD m07, m09,
+# m10: 3-9°; the scripted sessions) the arms hang beside the trunk, whatever its width at the elbow.
+MIN_TURN_SINE = math.sin(math.radians(30.0))
 
 _INDEX = {name: i for i, name in enumerate(MODEL_JOINT_CENTRES)}
 _TRUNK = np.array([_INDEX[n] for n in ("SpineBase", "SpineShoulder", "ShoulderRight", "ShoulderLeft")])
@@ -48,7 +51,8 @@ _ARM_CENTRES = np.array([[_INDEX["ElbowRight"], _INDEX["WristRight"]], [_INDEX["
 @njit(cache=True)
 def behind_trunk(centres: np.ndarray, point: np.ndarray) -> bool:
     """Whether the ray from the camera (the origin) to `point` enters the trunk before it (model frame,
-    `centres` (15, 3) with a finite trunk); a point inside the trunk's cylinder is not hidden."""
+    `centres` (15, 3) with a finite trunk), the trunk turned at least 30° from facing the camera (a point
+    the Kinect puts inside the trunk counts: it is a guess)."""
     base, top = centres[_TRUNK[0]], centres[_TRUNK[1]]
     axis = top - base
     height = math.sqrt(axis @ axis)
@@ -64,6 +68,8 @@ def behind_trunk(centres: np.ndarray, point: np.ndarray) -> bool:
     v = np.cross(w, u)
     # The ray x(s) = s·point, s in (0, 1), in the trunk's (u, v) cross-section.
     u0, v0, h0 = -(base @ u), -(base @ v), -(base @ w)
+    if abs(u0) < MIN_TURN_SINE * math.sqrt(u0 * u0 + v0 * v0):
+        return False  # a trunk facing the camera hides no arm beside it
     du, dv, dh = point @ u, point @ v, point @ w
     a2, b2 = TRUNK_HALF_WIDTH_M**2, TRUNK_HALF_DEPTH_M**2
     qa = du * du / a2 + dv * dv / b2
@@ -74,7 +80,7 @@ def behind_trunk(centres: np.ndarray, point: np.ndarray) -> bool:
         return False
     entry = (-qb - math.sqrt(disc)) / (2.0 * qa)
     if entry <= 0.0 or entry >= 1.0:
-        return False  # the camera inside the cylinder, or the point inside it or in front of it
+        return False  # the camera inside the cylinder, or the point in front of the trunk
     height_at = h0 + entry * dh
     return -TRUNK_MARGIN_M <= height_at <= height + TRUNK_MARGIN_M
 
