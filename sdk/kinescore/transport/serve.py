@@ -124,19 +124,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 SWITCH_INTERVAL_S = 0.0005
 
 
+def default_log_path() -> Path:
+    """Where `kinescore serve` appends finished sessions: $XDG_DATA_HOME/kinescore/sessions.jsonl."""
+    base = os.environ.get("XDG_DATA_HOME") or str(Path.home() / ".local" / "share")
+    return Path(base) / "kinescore" / "sessions.jsonl"
+
+
 def run(args: argparse.Namespace) -> int:
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s", stream=sys.stderr)
+    if args.workers is not None:
+        # This process is the router: the sessions' imports (1.2 s) are its workers', not its own.
+        from kinescore.transport.workers import run_workers
+
+        return run_workers(args)
     from threadpoolctl import threadpool_limits
 
     from kinescore import messages as msg
     from kinescore.cli import CliError
     from kinescore.exercise.overrides import parse_assignments
-    from kinescore.transport.service import Service, default_log_path
+    from kinescore.transport.service import Service
 
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s", stream=sys.stderr)
-    if args.workers is not None:
-        from kinescore.transport.workers import run_workers
-
-        return run_workers(args)
     if (args.sensor is None) != (args.exercise is None):
         raise CliError("--sensor and --exercise go together (one session at start-up)")
     if args.frame_rate is not None and args.frame_rate <= 0:

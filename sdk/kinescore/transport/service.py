@@ -505,9 +505,3 @@ class Service:
             if session_id not in answered and asked.intersects(zenoh.KeyExpr(key)):
                 out.append((key, summary))
         return out
-
-
-def default_log_path() -> Path:
-    """Where `kinescore serve` appends finished sessions: $XDG_DATA_HOME/kinescore/sessions.jsonl."""
-    base = os.environ.get("XDG_DATA_HOME") or str(Path.home() / ".local" / "share")
-    return Path(base) / "kinescore" / "sessions.jsonl"

@@ -123,8 +123,7 @@ class Worker:
 
 def run_workers(args: argparse.Namespace) -> int:
     from kinescore.cli import CliError
-    from kinescore.transport.serve import checked_config, describe, limits_from_args
-    from kinescore.transport.service import default_log_path
+    from kinescore.transport.serve import checked_config, default_log_path, describe, limits_from_args
 
     if args.workers < 1:
         raise CliError(f"--workers must be at least 1, got {args.workers}")
