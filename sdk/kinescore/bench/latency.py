@@ -13,7 +13,8 @@ sensors and the game: it publishes scripted frames at 30 Hz and subscribes to th
   its workers under --workers): `service_cpu_us_per_frame`, the CPU time the service spent while the
   level's measured frames went through, over those frames (decoding, filter, detector, Zenoh, idle
   polling: a worker's whole per-frame cost); `service_rss_mb` after the level and
-  `rss_mb_per_session`, its growth since the first level, over the sessions added since.
+  `rss_mb_per_session`, its growth since the first level, over the sessions added since; and
+  `bench_cpu_us_per_frame`, this process's own (the sensors and the game share the cores with it).
 - with `--workers N`, the ramp again against `kinescore serve --workers 1` and `--workers N` (worker
   processes behind a router, docs/deployment.md): max_sessions_30hz for one worker and for N.
 - cold_start, for each service process started: `ready_s` from spawning it to its ready line, and
@@ -269,11 +270,14 @@ def _ramp(
         warm_up = int(rate_hz)
         _stream(zsession, probe, running, [stream[:warm_up] for stream in streams], rate_hz)
         cpu_before, _ = process_tree_usage(service_pid)
+        own_before = time.process_time()
         sent = _stream(zsession, probe, running, [stream[warm_up:] for stream in streams], rate_hz)
         time.sleep(1.0)  # what arrives later than this is behind anyway
         cpu_after, rss = process_tree_usage(service_pid)
+        own_cpu_s = time.process_time() - own_before
         figures = _summary(*probe.latencies_ms(sent))
         figures["service_cpu_us_per_frame"] = round((cpu_after - cpu_before) / max(len(sent), 1) * 1e6, 1)
+        figures["bench_cpu_us_per_frame"] = round(own_cpu_s / max(len(sent), 1) * 1e6, 1)
         figures["service_rss_mb"] = round(rss / 1e6, 1)
         if first_level_rss is None:
             first_level_rss = (len(running), rss)
