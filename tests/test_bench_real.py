@@ -134,6 +134,18 @@ def test_the_peak_is_taken_on_the_signal_of_the_limb_that_moved():
     assert np.allclose(real_files._signal_function(profile, model, names, "both")(params), np.maximum(right, left))
 
 
+def test_an_incorrect_file_that_hardly_moved_need_not_be_found(files):
+    """An incorrect repetition whose Vicon ROM stays under the profile's start level (UI-PRMD m03 s02
+    e10_inc: the knees bend 15 deg against a 24 deg start) is judged right whether found or not."""
+    import dataclasses
+
+    profile, _, reps = files
+    still = dataclasses.replace(reps[0], incorrect=True, vicon_rom=dict.fromkeys(reps[0].vicon_rom, 5.0))
+    assert real_judge.reached_start(profile, reps[0]) and not real_judge.reached_start(profile, still)
+    built = real_sessions.Built("rep", *([np.zeros(0)] * 4), [real_sessions.Truth(0.0, 2.0, still, True)], [])
+    assert real_judge.judge(profile, built, []).exact
+
+
 def _one_arm_raise_events():
     """The detector's events on a right-arm abduction alone (shoulder_abduction, sides: both)."""
     from kinescore.model import COORDINATE_NAMES

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from kinescore.bench.real_files import primary_pair
+from kinescore.bench.real_files import RepFile, primary_pair
 from kinescore.bench.real_sessions import Built, Truth
 from kinescore.exercise import OwnHistory, Profile, RepCompleted, RepetitionDetector
 from kinescore.exercise.events import Event, SidesMismatch
@@ -84,6 +84,18 @@ def expected_side(mode: str, truth_side: str, compared: bool) -> str:
     return truth_side if mode == "both" and compared else mode
 
 
+def reached_start(profile: Profile, file: RepFile) -> bool:
+    """Whether the file's movement reached the profile's start level by the Vicon ROM of its primary joints
+    (the larger side's). An incorrect UI-PRMD repetition may hardly move the joint (m03 s02 e10_inc: the
+    knees bend 15 deg against a 24 deg start; m08 s02 e01_inc: the arm 12 against 14): a detector that
+    reports nothing there is right, and so is one that reports a partial."""
+    signals = profile.exercise.repetition.signals
+    side = file.side if file.side in signals else ("both" if "both" in signals else next(iter(signals)))
+    start = profile.exercise.repetition.start.degrees(profile.exercise.signal_target_deg(side))
+    moved = [v for v in file.vicon_rom.values() if math.isfinite(v)]
+    return not moved or max(moved) >= start
+
+
 def judge(profile: Profile, built: Built, events: Sequence[Event]) -> Judged:
     reps = [e for e in events if isinstance(e, RepCompleted)]
     seen = seen_sides(events)
@@ -106,7 +118,9 @@ def judge(profile: Profile, built: Built, events: Sequence[Event]) -> Judged:
     for i, truth in enumerate(built.truth):
         found = matched[i]
         counted = [r for r in found if not r.partial]
-        if truth.counts:
+        if truth.counts and truth.file.incorrect and not reached_start(profile, truth.file):
+            exact &= len(counted) == 0 and len(found) <= 1  # the Vicon says it hardly moved: found or not
+        elif truth.counts:
             exact &= len(found) == 1 and (truth.file.incorrect or len(counted) == 1)
         else:
             exact &= len(counted) == 0 and len(found) <= 1
