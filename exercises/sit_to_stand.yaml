@@ -36,7 +36,7 @@ repetition:
 # Compensations against the person's own: after 3 counted repetitions a compensation is flagged when its
 # excursion exceeds the median of theirs by threshold_deg (the filter reads a secondary joint of one
 # person differently from another's). The threshold is 1.2 x the largest such excess over UI-PRMD s01's
-# 7 other correct repetitions through the CEKF (HEAD 0a297d3), at least 4 deg (the noise floor).
+# 7 other correct repetitions through the CEKF (HEAD 882ab80), at least 4 deg (the noise floor).
 compensation_own_reps: 3
 compensations:
   - name: trunk_side_lean
@@ -48,11 +48,11 @@ compensations:
     description: the right knee falls inwards
     coordinate: hip_adduction_r
     direction: positive
-    threshold_deg: 15
+    threshold_deg: 4
     penalty: 5
   - name: knee_valgus_left
     description: the left knee falls inwards
     coordinate: hip_adduction_l
     direction: positive
-    threshold_deg: 32
+    threshold_deg: 42
     penalty: 5
