@@ -12,7 +12,7 @@ import numpy as np
 from kinescore.evaluation.baselines import geometric_series
 from kinescore.exercise import load_profile
 from kinescore.exercise.derived import ALL_DERIVED
-from kinescore.filter.occlusion import behind_trunk, hidden_sides
+from kinescore.filter.occlusion import HIDDEN_ELBOW_REST_DEG, behind_trunk, hidden_sides
 from kinescore.filter.run import filter_measurements
 from kinescore.model import BodyModel
 from kinescore.reference.angles import derived_series
@@ -103,3 +103,26 @@ def test_a_hidden_still_arm_is_not_followed_on_a_real_side_on_recording():
     # With it the arm stays down (the Vicon arm of this repetition: 10-12°) from the first frame on: a
     # hidden arm starts at rest (the one-frame fit had nothing of it), so it does not jump there either.
     assert np.nanmax(shown) < 20.0 and np.nanmax(shown) - np.nanmin(shown) < 5.0
+
+
+def test_a_hidden_arm_gets_no_elbow_measurement_and_a_seen_one_keeps_the_kinects_bend():
+    # m08 s02 e08: the left arm behind the trunk, its raw elbow reading 2-97°; the right arm seen, moving.
+    times, centres, states = recording_measurement(read_uiprmd(M08).frames)
+    tuning = load_profile("shoulder_extension").tuning
+    assert tuning.elbow_angle_sd_deg is not None and tuning.hidden_arm_sd_deg is not None
+    model = BodyModel(tuning.model_variant)
+    names = list(model.coordinate_names)
+    left, right = names.index("elbow_flex_l"), names.index("elbow_flex_r")
+    raw = geometric_series(model, centres)
+    assert np.degrees(np.nanmax(raw[:, left])) > 80.0
+    shown = filter_measurements(model, tuning, times, centres, states)
+    # The hidden elbow is held at rest: the raw angle, measured, would have pulled it towards the guess.
+    assert np.degrees(np.ptp(shown[:, left])) < 1.0
+    assert abs(np.degrees(np.mean(shown[:, left])) - HIDDEN_ELBOW_REST_DEG) < 1.0
+
+    # The seen elbow follows the Kinect's bend (without the measurement it drifts ~10° RMS off it, onto its limit).
+    def off_raw(params: np.ndarray) -> float:
+        return float(np.degrees(np.sqrt(np.nanmean((params[:, right] - raw[:, right]) ** 2))))
+
+    without = filter_measurements(model, tuning.model_copy(update={"elbow_angle_sd_deg": None}), times, centres, states)
+    assert off_raw(shown) < 3.0 < 6.0 < off_raw(without)

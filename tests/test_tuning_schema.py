@@ -55,6 +55,10 @@ for _profile_id, _settings in _GIRDLE.items():
 # the four arm profiles.
 for _profile_id in ("shoulder_abduction", "shoulder_extension", "shoulder_rotation", "shoulder_scaption"):
     CHANGED_SINCE[_profile_id] = {**CHANGED_SINCE[_profile_id], "hidden_arm_sd_deg": 5.0}
+# Issue 11's elbows (filter.hinges, chosen on UI-PRMD subject 1): the Kinect's elbow bend as a pseudo-measurement,
+# on in three of the four arm profiles (the scaption's s01 mean was worse with it).
+for _profile_id in ("shoulder_abduction", "shoulder_extension", "shoulder_rotation"):
+    CHANGED_SINCE[_profile_id] = {**CHANGED_SINCE[_profile_id], "elbow_angle_sd_deg": 5.0}
 # Issue 11's legs (docs/filter.md, 'Real Kinect legs, round 2'): the Kinect's knee bend as a pseudo-measurement,
 # planted feet for the side lunge, restarts without a fit, the Kinect SpineBase's offset, chosen per profile on
 # UI-PRMD subject 1; and the straight leg raise's σ² × 1e5 (its tuned σ² ≈ 1 lagged the raise and bent the knee

@@ -28,7 +28,8 @@ from scipy.linalg import LinAlgError
 from kinescore.filter import kernels
 from kinescore.filter.constraints import coordinate_bounds
 from kinescore.filter.girdle import ClavicleRhythm
-from kinescore.filter.legs import KneeAngles, LegPriors, LumbarPrior, shift_spine_base
+from kinescore.filter.hinges import elbow_angles, knee_angles
+from kinescore.filter.legs import LegPriors, LumbarPrior, shift_spine_base
 from kinescore.filter.measurement import Measurement
 from kinescore.filter.noise import process_noise, sigma2_per_coordinate, transition
 from kinescore.filter.occlusion import HiddenArms
@@ -128,7 +129,8 @@ class ConstrainedEKF:
         self._worst_offset = 0.0
         self._updates = 0
         self._legs = LegPriors(self.tuning)
-        self._knees = KneeAngles(self.kin, self.tuning) if self.tuning.knee_angle_sd_deg is not None else None
+        self._knees = knee_angles(self.kin, self.tuning) if self.tuning.knee_angle_sd_deg is not None else None
+        self._elbows = elbow_angles(self.kin, self.tuning) if self.tuning.elbow_angle_sd_deg is not None else None
         self._lumbar = LumbarPrior(self.kin, self.tuning) if self.tuning.lumbar_prior_sd_deg is not None else None
         self._girdle = ClavicleRhythm(self.kin, self.tuning) if self.tuning.clavicle_rhythm is not None else None
         self._hidden_arms = HiddenArms(self.kin, self.tuning) if self.tuning.hidden_arm_sd_deg is not None else None
@@ -274,6 +276,8 @@ class ConstrainedEKF:
                 self._settle_lengths()
         if self._knees is not None:
             self._knees.measure(raw_centres, usable, inferred, self._legs.contact_now)
+        if self._elbows is not None:
+            self._elbows.measure(raw_centres, usable, inferred)  # a hidden arm's elbow is unusable: none
 
         if self.t is None:
             if n_used < MIN_CENTRES_TO_INITIALISE:
@@ -420,6 +424,8 @@ class ConstrainedEKF:
         p_new = self._work
         if self._knees is not None:
             self._knees.update(x_new, p_new)  # the Kinect's knee bend, before the bounds
+        if self._elbows is not None:
+            self._elbows.update(x_new, p_new)  # the Kinect's elbow bend, before the bounds
         if self._lumbar is not None:
             self._lumbar.update(x_new, p_new)  # the lumbar held near neutral, before the bounds
         if self._girdle is not None:

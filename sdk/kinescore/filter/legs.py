@@ -7,9 +7,8 @@ wander 20-50 cm). While both legs stand straight the filter learns the lengths; 
 on the ankle of a planted leg that the Kinect cannot be believed for is measured at its foot's place
 (docs/filter.md, "Real Kinect legs"), and its Kinect knee left out if the leg's shank cannot reach it from
 there (seated, the Kinect folds the legs up onto the trunk: docs/filter.md, "Real Kinect legs, round 3").
-`LegPriors` keeps that state for one filter and rewrites each frame's measurement accordingly. `KneeAngles` measures each knee's flexion as the raw hip-knee-ankle angle
-of the Kinect: on a leg raised towards the camera the Kinect loses the leg's direction (a knee put 40 cm
-above or beside the hip) but keeps its bend (docs/filter.md, "Real Kinect legs, round 2").
+`LegPriors` keeps that state for one filter and rewrites each frame's measurement accordingly (the knees'
+bend, measured as the raw hip-knee-ankle angle, is filter.hinges.knee_angles).
 `shift_spine_base` corrects the Kinect SpineBase's place relative to the hips, which sets the pelvis tilt.
 """
 
@@ -19,6 +18,7 @@ import math
 
 import numpy as np
 
+from kinescore.filter.hinges import chain_rows, raw_hinge_angles
 from kinescore.filter.kernels import scalar_update
 from kinescore.filter.tuning import FilterTuning
 from kinescore.model import BodyModel
@@ -38,10 +38,7 @@ LEG_SIDES = ("Right", "Left")
 
 def leg_rows() -> np.ndarray:
     """(2, 3) the (hip, knee, ankle) joint-centre rows of the right and the left leg."""
-    return np.array(
-        [[MODEL_JOINT_CENTRES.index(f"{joint}{side}") for joint in ("Hip", "Knee", "Ankle")] for side in LEG_SIDES],
-        dtype=np.intp,
-    )
+    return chain_rows(("Hip", "Knee", "Ankle"))
 
 
 class LegPriors:
@@ -104,7 +101,7 @@ class LegPriors:
         ankle = centres[legs[:, 2]]
         tracked = usable[legs].all(axis=1) & ~inferred[legs].any(axis=1)
         with np.errstate(invalid="ignore"):
-            straight = tracked & (raw_knee_angles(centres, legs) <= CONTACT_STRAIGHT_RAD)  # NaN compares False
+            straight = tracked & (raw_hinge_angles(centres, legs) <= CONTACT_STRAIGHT_RAD)  # NaN compares False
         settle = False
         if straight.all():
             since = t if self.standing_since is None else self.standing_since
@@ -199,48 +196,9 @@ def shift_spine_base(centres: np.ndarray, usable: np.ndarray, shift_m: tuple[flo
     return shifted
 
 
-def raw_knee_angles(centres: np.ndarray, legs: np.ndarray) -> np.ndarray:
-    """(2,) each leg's knee flexion (rad, 0 = straight) from its hip, knee and ankle centres; NaN if one is missing."""
-    hip, knee, ankle = (centres[legs[:, k]] for k in range(3))
-    thigh, shank = hip - knee, ankle - knee
-    with np.errstate(invalid="ignore", divide="ignore"):
-        cosine = np.einsum("ij,ij->i", thigh, shank) / (np.linalg.norm(thigh, axis=1) * np.linalg.norm(shank, axis=1))
-    return np.pi - np.arccos(np.clip(cosine, -1.0, 1.0))
-
-
-class KneeAngles:
-    """The knee-angle pseudo-measurement (FilterTuning.knee_angle_sd_deg): per leg whose hip, knee and ankle are
-    tracked (none inferred, the ankle not put at its foot's place), a scalar Kalman update of the knee
-    coordinate towards the raw hip-knee-ankle angle, a linear measurement of one state component (a soft
-    constraint as a pseudo-measurement: Simon 2010, "Kalman filtering with state constraints: a survey of
-    linear and nonlinear algorithms", IET Control Theory Appl. 4:1303)."""
-
-    def __init__(self, kin: BodyModel, tuning: FilterTuning) -> None:
-        if tuning.knee_angle_sd_deg is None:
-            raise ValueError("KneeAngles needs tuning.knee_angle_sd_deg (None turns the prior off)")
-        self.variance = float(np.radians(tuning.knee_angle_sd_deg) ** 2)
-        self.legs = leg_rows()
-        self.knees = np.array([kin.index(f"knee_angle_{side}") for side in ("r", "l")], dtype=np.intp)
-        self.measured = np.full(len(LEG_SIDES), np.nan)
-        self._unit_row = np.ones(1)
-
-    def measure(self, centres: np.ndarray, usable: np.ndarray, inferred: np.ndarray, contact: np.ndarray) -> None:
-        """This frame's raw knee angles (before the update); `contact`: the centres put at a foot's place."""
-        legs = self.legs
-        believed = usable[legs].all(axis=1) & ~inferred[legs].any(axis=1) & ~contact[legs[:, 2]]
-        self.measured = np.where(believed, raw_knee_angles(centres, legs), np.nan)
-
-    def update(self, x: np.ndarray, p: np.ndarray) -> None:
-        """Both knees' pseudo-measurements, in place on the posterior (x, P): H = the knee's unit row."""
-        for leg, angle in enumerate(self.measured):
-            if np.isfinite(angle):
-                knee = self.knees[leg : leg + 1]
-                scalar_update(x, p, knee, self._unit_row, float(angle - x[knee[0]]), self.variance)
-
-
 class LumbarPrior:
     """The neutral-lumbar prior (FilterTuning.lumbar_prior_sd_deg): each update also measures lumbar_extension = 0
-    with that SD, a scalar Kalman update (a soft constraint as a pseudo-measurement, as KneeAngles).
+    with that SD, a scalar Kalman update (a soft constraint as a pseudo-measurement, as filter.hinges).
 
     The pelvis tilt is seen only through the Kinect hips' place relative to its SpineBase, a 4 cm lever that the
     Kinect gets wrong by a centimetre or two (13-35° of tilt, docs/filter.md), while the trunk's inclination is

@@ -245,6 +245,13 @@ class FilterTuning(_Strict):
         "the raw hip-knee-ankle angle of its tracked Kinect centres, with this SD (°); the Kinect keeps a raised leg's "
         "bend where it loses its direction (a leg pointing at the camera: filter.legs)",
     )
+    elbow_angle_sd_deg: float | None = Field(
+        None,
+        gt=0.0,
+        description="elbow-angle pseudo-measurement (None = off): each update also measures each elbow's flexion as "
+        "the raw shoulder-elbow-wrist angle of its tracked Kinect centres, with this SD (°); an arm behind the trunk "
+        "(hidden_arm_sd_deg) gets none (filter.hinges)",
+    )
     lumbar_prior_sd_deg: float | None = Field(
         None,
         gt=0.0,
