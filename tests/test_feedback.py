@@ -69,7 +69,10 @@ def test_a_shallow_repetition_gets_go_deeper_and_is_partial_for_being_too_small(
     assert reps[1].t_start < t < reps[1].t_end and cue.index == reps[1].index
 
 
-@pytest.mark.parametrize("duration_s, expected", [(1.2, 1), (4.0, 0)])
+# 1.5 s: the fastest tempo issue 12 asks the detector to count. A 1.2 s squat was counted until the
+# filter's return to standing got quicker (b104d2f): the detector then sees 0.85 s from its start level to
+# its end level, under the profile's min_duration of 1.0 s.
+@pytest.mark.parametrize("duration_s, expected", [(1.5, 1), (4.0, 0)])
 def test_slow_down_only_for_a_rushed_repetition(duration_s: float, expected: int) -> None:
     session, results = run("deep_squat", reps=[RepSpec(duration_s=duration_s, hold_s=0.0)], seed=3)
     assert len(session.finish().reps) == 1
