@@ -320,8 +320,9 @@ class RepetitionDetector:
     def _excursion_baseline(self) -> dict[str, float]:
         """With `compensation_own_reps` = N, once N repetitions are counted: per compensation the median
         of their excursions, which a repetition's must exceed by the threshold (the filter reads a
-        secondary joint of one person differently from another's: UI-PRMD s02's correct sit-to-stands
-        read 5-60 deg of hip adduction through the CEKF, s01's 0-7). Empty before, or without."""
+        secondary joint of one person differently from another's: in UI-PRMD's correct sit-to-stands the
+        right hip's adduction moves by a median 13 deg for s02 through the CEKF, 2 for s01). Empty
+        before, or without."""
         wanted = self.exercise.compensation_own_reps
         if wanted == 0 or len(self.history.excursions) < wanted:
             return {}
