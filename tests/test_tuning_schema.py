@@ -56,8 +56,8 @@ for _profile_id, _settings in _GIRDLE.items():
 for _profile_id in ("shoulder_abduction", "shoulder_extension", "shoulder_rotation", "shoulder_scaption"):
     CHANGED_SINCE[_profile_id] = {**CHANGED_SINCE[_profile_id], "hidden_arm_sd_deg": 5.0}
 # Issue 11's elbows (filter.hinges, chosen on UI-PRMD subject 1): the Kinect's elbow bend as a pseudo-measurement,
-# on in three of the four arm profiles (the scaption's s01 mean was worse with it).
-for _profile_id in ("shoulder_abduction", "shoulder_extension", "shoulder_rotation"):
+# on in two of the four arm profiles (the scaption's s01 mean was worse with it, the rotation's s01 ROM error).
+for _profile_id in ("shoulder_abduction", "shoulder_extension"):
     CHANGED_SINCE[_profile_id] = {**CHANGED_SINCE[_profile_id], "elbow_angle_sd_deg": 5.0}
 # Issue 11's legs (docs/filter.md, 'Real Kinect legs, round 2'): the Kinect's knee bend as a pseudo-measurement,
 # planted feet for the side lunge, restarts without a fit, the Kinect SpineBase's offset, chosen per profile on
