@@ -151,3 +151,30 @@ def test_a_dead_workers_session_goes_on_elsewhere_with_its_repetitions(cluster) 
     # The repetitions before the move are the offline ones; those after, counted afresh, on the same frames.
     assert [r.score for r in summary.reps[: len(before)]] == [r.score for r in expected.reps[: len(before)]]
     assert [r.t_end for r in summary.reps] == pytest.approx([r.t_end for r in expected.reps], abs=RESUMED_T_END_S)
+
+
+def test_a_taken_over_session_keeps_the_persons_own_tempo_and_compensation_baseline() -> None:
+    # deep_squat judges tempo and compensations against the person's first 3 counted repetitions: the
+    # checkpoint after the third carries them, so the taker scores the fourth as the first worker would.
+    from kinescore import messages as msg
+    from kinescore.transport.resume import resume_fields, resumed_session
+    from kinescore.transport.session_log import log_record
+
+    frames = scripted_frames("deep_squat", reps=4, seed=5)
+    session = Session("deep_squat", session_id="s", overrides={"reps": 4})
+    for frame in frames:
+        session.push(frame)
+        if session.summary().counted == 3:
+            break
+    own = session.detector.history
+    assert session.profile.exercise.tempo_own_reps == 3 and len(own.durations) == len(own.excursions) == 3
+    summary = msg.encode(msg.wrap(msg.SummaryMessage, session.summary(), sensor_id="k", state="running"))
+    record = json.loads(log_record(summary, **resume_fields({"overrides": {"reps": 4}}, session, frame.t)))
+    taken, _ = resumed_session(record)
+    assert taken.detector.history.durations == own.durations
+    assert taken.detector.history.excursions == own.excursions
+    assert taken.detector._tempo_exercise().tempo == session.detector._tempo_exercise().tempo != 4.0
+    assert taken.detector._excursion_baseline() == session.detector._excursion_baseline() != {}
+    record["resume"]["own_history"] = {"durations": "fast"}
+    with pytest.raises(ValueError, match="own_history"):
+        resumed_session(record)

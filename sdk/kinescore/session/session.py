@@ -17,7 +17,15 @@ from typing import Literal
 
 import numpy as np
 
-from kinescore.exercise import Overrides, Profile, RepCompleted, RepetitionDetector, SetCompleted, load_profile
+from kinescore.exercise import (
+    Overrides,
+    OwnHistory,
+    Profile,
+    RepCompleted,
+    RepetitionDetector,
+    SetCompleted,
+    load_profile,
+)
 from kinescore.exercise.feedback import Feedback
 from kinescore.filter import ConstrainedEKF
 from kinescore.filter.sensor_noise import tuning_for_sensor
@@ -63,9 +71,13 @@ class Session:
         session_id: str | None = None,
         overrides: Overrides | None = None,
         sensor_kind: str | None = None,
+        own_history: OwnHistory | None = None,
     ) -> None:
         """`overrides`: {dotted field path: value} applied to the profile id or file (kinescore.exercise.loading).
-        `sensor_kind` (kinescore/sensors/kinds): whose R the filter uses; None takes it from the first frame."""
+        `sensor_kind` (kinescore/sensors/kinds): whose R the filter uses; None takes it from the first frame.
+        `own_history`: this person's counted repetitions before this session (an earlier session's
+        `detector.history`, or the checkpoint of a session taken over): a profile that judges tempo or
+        compensations against the person's own (`tempo_own_reps`, `compensation_own_reps`) starts from them."""
         if isinstance(profile, Profile):
             if overrides:
                 raise ValueError("overrides apply to a profile id or file, not to a Profile object")
@@ -84,7 +96,7 @@ class Session:
         self.filter = ConstrainedEKF(
             self.model, tuning_for_sensor(self.profile.tuning, self.sensor_kind), height_m=height_m
         )
-        self.detector = RepetitionDetector(self.profile)
+        self.detector = RepetitionDetector(self.profile, earlier=own_history)
         self.feedback = Feedback(self.detector)
         self._coordinates = self.model.coordinate_names
         # The angles go out in degrees, the pelvis position (the translations) in metres, each in its own field.

@@ -2,8 +2,9 @@
 
 A worker checkpoints a running session after every repetition (session_log.py, cluster.py): its
 summary so far plus what it takes to start it again (`resume` below: the request's overrides and
-height, the session's and the sensor's time of the last frame). When the worker dies, the worker that
-takes the session over starts a `ResumedSession` from that checkpoint: a fresh Session on the same
+height, the session's and the sensor's time of the last frame, the person's own repetitions so far,
+which profiles with an own tempo or compensation baseline judge the next ones by). When the worker
+dies, the worker that takes the session over starts a `ResumedSession` from that checkpoint: a fresh Session on the same
 profile, asked for the repetitions still missing, fed only the sensor's frames after the checkpoint
 (those since replayed from the sensor's cache when it keeps one), whose results read as one session:
 repetition indices, counts, the mean score and the summary go on from the checkpoint's.
@@ -16,16 +17,22 @@ from typing import Any, Literal
 import numpy as np
 
 from kinescore import messages as msg
+from kinescore.exercise import OwnHistory
 from kinescore.sensors.frame import Frame
 from kinescore.session import FrameResult, RepSummary, Session, SessionSummary
 
 # Keys of a checkpoint record that belong to the resume, beside the summary's and the service's own.
 RESUME = "resume"
+OWN = "own_history"  # in `resume`: the detector's OwnHistory of the repetitions counted so far
 
 
 def resume_fields(live_request: dict[str, Any], session: Session, sensor_t: float | None) -> dict[str, Any]:
-    """What a checkpoint carries to restart its session elsewhere (see the module's doc)."""
-    return {RESUME: {**live_request, "t": session.status().t, "sensor_t": sensor_t}}
+    """What a checkpoint carries to restart its session elsewhere (see the module's doc): with the
+    person's own repetitions so far (durations, compensation excursions), which a profile judging tempo
+    or compensations against the person's own compares the next ones with."""
+    own = session.detector.history
+    history = {"durations": list(own.durations), "excursions": [dict(e) for e in own.excursions]}
+    return {RESUME: {**live_request, "t": session.status().t, "sensor_t": sensor_t, OWN: history}}
 
 
 class ResumedSession(Session):
@@ -38,10 +45,15 @@ class ResumedSession(Session):
         overrides: dict[str, Any],
         height_m: float | None,
         prior_t: float | None,
+        own_history: OwnHistory | None = None,
     ) -> None:
         missing = max(prior.reps_target - prior.counted, 1)
         super().__init__(
-            prior.exercise, height_m=height_m, session_id=prior.session_id, overrides={**overrides, "reps": missing}
+            prior.exercise,
+            height_m=height_m,
+            session_id=prior.session_id,
+            overrides={**overrides, "reps": missing},
+            own_history=own_history,
         )
         self.prior = prior
         self._target = prior.reps_target
@@ -120,7 +132,23 @@ def resumed_session(record: dict[str, Any]) -> tuple[ResumedSession, float | Non
         raise ValueError(f"checkpoint of {record.get('session_id')!r} has no {RESUME!r} fields")
     prior = msg.SummaryMessage.model_validate(record)
     session = ResumedSession(
-        prior, overrides=dict(resume.get("overrides") or {}), height_m=resume.get("height_m"), prior_t=resume.get("t")
+        prior,
+        overrides=dict(resume.get("overrides") or {}),
+        height_m=resume.get("height_m"),
+        prior_t=resume.get("t"),
+        own_history=_own_history(resume.get(OWN), str(record.get("session_id"))),
     )
     sensor_t = resume.get("sensor_t")
     return session, float(sensor_t) if isinstance(sensor_t, (int, float)) else None
+
+
+def _own_history(value: Any, session_id: str) -> OwnHistory | None:
+    """The checkpoint's own-history fields as an OwnHistory (None for a checkpoint written before them)."""
+    if value is None:
+        return None
+    try:
+        durations = [float(d) for d in value["durations"]]
+        excursions = [{str(k): float(v) for k, v in e.items()} for e in value["excursions"]]
+    except (TypeError, KeyError, ValueError, AttributeError):
+        raise ValueError(f"checkpoint of {session_id!r}: {OWN!r} is not durations and excursions") from None
+    return OwnHistory(durations=durations, excursions=excursions)
