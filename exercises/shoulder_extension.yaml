@@ -37,24 +37,24 @@ repetition:
 # Compensations against the person's own: after 3 counted repetitions a compensation is flagged when its
 # excursion exceeds the median of theirs by threshold_deg (the filter reads a secondary joint of one
 # person differently from another's). The threshold is 1.2 x the largest such excess over UI-PRMD s01's
-# 7 other correct repetitions through the CEKF (HEAD 0a297d3), at least 4 deg (the noise floor).
+# 7 other correct repetitions through the CEKF (HEAD 397842a), at least 4 deg (the noise floor).
 compensation_own_reps: 3
 compensations:
   - name: trunk_forward_lean
     description: the trunk bends forward to take the arm further back
     coordinate: lumbar_extension
     direction: negative
-    threshold_deg: 8
+    threshold_deg: 11
     penalty: 10
   - name: elbow_bend_right
     description: the right elbow bends
     coordinate: elbow_flex_r
     direction: positive
-    threshold_deg: 6
+    threshold_deg: 4
     penalty: 5
   - name: elbow_bend_left
     description: the left elbow bends
     coordinate: elbow_flex_l
     direction: positive
-    threshold_deg: 4
+    threshold_deg: 16
     penalty: 5
