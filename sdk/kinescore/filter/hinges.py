@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinescore.filter.kernels import scalar_update
+from kinescore.filter.kernels import coordinate_update
 from kinescore.filter.tuning import FilterTuning
 from kinescore.model import BodyModel
 from kinescore.sensors.mapping import MODEL_JOINT_CENTRES
@@ -48,7 +48,6 @@ class HingeAngles:
         self.chains = chains
         self.coordinates = np.array([kin.index(name) for name in coordinates], dtype=np.intp)
         self.measured = np.full(len(chains), np.nan)
-        self._unit_row = np.ones(1)
 
     def measure(
         self, centres: np.ndarray, usable: np.ndarray, inferred: np.ndarray, excluded: np.ndarray | None = None
@@ -63,10 +62,9 @@ class HingeAngles:
 
     def update(self, x: np.ndarray, p: np.ndarray) -> None:
         """The measured hinges' pseudo-measurements, in place on the posterior (x, P): H = the coordinate's unit row."""
-        for chain, angle in enumerate(self.measured):
+        for coordinate, angle in zip(self.coordinates, self.measured, strict=True):
             if np.isfinite(angle):
-                coordinate = self.coordinates[chain : chain + 1]
-                scalar_update(x, p, coordinate, self._unit_row, float(angle - x[coordinate[0]]), self.variance)
+                coordinate_update(x, p, int(coordinate), float(angle), self.variance)
 
 
 def knee_angles(kin: BodyModel, tuning: FilterTuning) -> HingeAngles:

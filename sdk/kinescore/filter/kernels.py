@@ -352,3 +352,11 @@ def scalar_update(
             value = p[i, k] - scaled * ph[k]
             p[i, k] = value
             p[k, i] = value
+
+
+@njit(cache=True)
+def coordinate_update(x: np.ndarray, p: np.ndarray, coordinate: int, value: float, variance: float) -> None:
+    """One state component measured at `value` with `variance` (H = its unit row), in place: the
+    pseudo-measurements that hold a coordinate towards a value (a hinge's raw angle, a rest pose,
+    a neutral lumbar) as `scalar_update`."""
+    scalar_update(x, p, np.array([coordinate]), np.ones(1), value - x[coordinate], variance)

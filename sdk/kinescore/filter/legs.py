@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from kinescore.filter.hinges import chain_rows, raw_hinge_angles
-from kinescore.filter.kernels import scalar_update
+from kinescore.filter.kernels import coordinate_update
 from kinescore.filter.tuning import FilterTuning
 from kinescore.model import BodyModel
 from kinescore.sensors.mapping import MODEL_JOINT_CENTRES, N_JOINT_CENTRES
@@ -209,12 +209,11 @@ class LumbarPrior:
         if tuning.lumbar_prior_sd_deg is None:
             raise ValueError("LumbarPrior needs tuning.lumbar_prior_sd_deg (None turns the prior off)")
         try:
-            self.lumbar = np.array([kin.index("lumbar_extension")], dtype=np.intp)
+            self.lumbar = kin.index("lumbar_extension")
         except KeyError as error:
             raise ValueError(f"lumbar_prior_sd_deg needs a model with lumbar_extension: {error}") from None
         self.variance = float(np.radians(tuning.lumbar_prior_sd_deg) ** 2)
-        self._unit_row = np.ones(1)
 
     def update(self, x: np.ndarray, p: np.ndarray) -> None:
         """In place on the posterior (x, P): H = the lumbar extension's unit row, measured 0."""
-        scalar_update(x, p, self.lumbar, self._unit_row, float(-x[self.lumbar[0]]), self.variance)
+        coordinate_update(x, p, self.lumbar, 0.0, self.variance)

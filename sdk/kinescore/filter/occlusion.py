@@ -28,7 +28,7 @@ import math
 import numpy as np
 from numba import njit
 
-from kinescore.filter.kernels import scalar_update
+from kinescore.filter.kernels import coordinate_update
 from kinescore.filter.tuning import FilterTuning
 from kinescore.model import BodyModel
 from kinescore.sensors.mapping import MODEL_JOINT_CENTRES
@@ -114,8 +114,6 @@ class HiddenArms:
         ]
         self._rest = np.array([0.0, 0.0, 0.0, math.radians(HIDDEN_ELBOW_REST_DEG)])
         self.hidden = np.zeros(2, dtype=np.bool_)
-        self._index = np.empty(1, dtype=np.int64)
-        self._row = np.ones(1)
 
     def hide(self, centres: np.ndarray, usable: np.ndarray) -> tuple[np.ndarray, int]:
         """(centres with the hidden sides' elbows and wrists NaN, how many were left out); `usable` in place."""
@@ -141,5 +139,4 @@ class HiddenArms:
         """The hidden sides' rest pseudo-measurements, in place on the posterior (x, P)."""
         for side in np.flatnonzero(self.hidden):
             for coordinate, rest in zip(self._coordinates[side], self._rest, strict=True):
-                self._index[0] = coordinate
-                scalar_update(x, p, self._index, self._row, rest - x[coordinate], self.variance)
+                coordinate_update(x, p, int(coordinate), float(rest), self.variance)
