@@ -4,14 +4,16 @@ A worker checkpoints a running session after every repetition (session_log.py, c
 summary so far plus what it takes to start it again (`resume` below: the request's overrides and
 height, the session's and the sensor's time of the last frame, the person's own repetitions so far,
 which profiles with an own tempo or compensation baseline judge the next ones by). When the worker
-dies, the worker that takes the session over starts a `ResumedSession` from that checkpoint: a fresh Session on the same
-profile, asked for the repetitions still missing, fed only the sensor's frames after the checkpoint
-(those since replayed from the sensor's cache when it keeps one), whose results read as one session:
-repetition indices, counts, the mean score and the summary go on from the checkpoint's.
+dies, the worker that takes the session over starts a `ResumedSession` from that checkpoint: a fresh
+Session on the same profile, asked for the repetitions still missing, fed only the sensor's frames
+after the checkpoint (those since replayed from the sensor's cache when it keeps one), whose results
+read as one session: repetition indices, counts, the mean score and the summary go on from the
+checkpoint's.
 """
 
 from __future__ import annotations
 
+from dataclasses import asdict
 from typing import Any, Literal
 
 import numpy as np
@@ -30,8 +32,7 @@ def resume_fields(live_request: dict[str, Any], session: Session, sensor_t: floa
     """What a checkpoint carries to restart its session elsewhere (see the module's doc): with the
     person's own repetitions so far (durations, compensation excursions), which a profile judging tempo
     or compensations against the person's own compares the next ones with."""
-    own = session.detector.history
-    history = {"durations": list(own.durations), "excursions": [dict(e) for e in own.excursions]}
+    history = asdict(session.detector.history)  # a copy: {"durations": [...], "excursions": [{...}, ...]}
     return {RESUME: {**live_request, "t": session.status().t, "sensor_t": sensor_t, OWN: history}}
 
 
