@@ -621,3 +621,26 @@ def test_a_stream_ending_on_the_way_back_closes_the_other_ends_repetition_too():
     reps = [e for e in events if isinstance(e, RepCompleted)]
     assert [(r.partial, round(r.t_start, 1)) for r in reps] == [(False, 0.0)]
     assert reps[0].t_end == pytest.approx(1.8, abs=0.1)
+
+
+def test_a_tracking_gap_on_the_way_back_closes_the_other_ends_repetition_too():
+    """The same recording as above, but tracking is lost (1.5 s without a sample) where the file ends, then
+    the person stands still: the gap cuts off every state machine still in play, as the stream's end does,
+    not only the first (the seated one, in a first repetition begun at the sit, which is dropped): the
+    standing end's repetition on its way back is whole and counted."""
+    import json
+    from pathlib import Path
+
+    data = json.loads((Path(__file__).parent / "data" / "uiprmd_m05_s02_e07_cekf.json").read_text())
+    detector = RepetitionDetector(load_profile("sit_to_stand"))
+    times = data["times"]
+    events = []
+    for k, t in enumerate(times):
+        events += detector.update(t, {c: values[k] for c, values in data["angles"].items()})
+    standing = {c: values[-1] for c, values in data["angles"].items()}
+    for j in range(30):
+        events += detector.update(times[-1] + 1.5 + j / RATE, standing)
+    events += detector.finish()
+    reps = [e for e in events if isinstance(e, RepCompleted)]
+    assert [(r.partial, round(r.t_start, 1)) for r in reps] == [(False, 0.0)]
+    assert reps[0].t_end == pytest.approx(1.8, abs=0.1)

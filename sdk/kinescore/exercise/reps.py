@@ -493,17 +493,22 @@ class RepetitionDetector:
         """End of the stream: close any repetition in progress. The detector then waits for rest again."""
         if t is not None and t > self.now:
             self.now = t
-        if self._times:
-            self._process(lambda k: True)
-            # Every state machine still in play, not only the first: while the resting end is not known the
-            # repetition under way may be the other end's (UI-PRMD m05 s02 e07 ends on its way back to
-            # standing while the seated machine is in a first repetition begun at the sit). Those already on
-            # their way back first: a whole repetition is counted, and one overlapping it is then not.
-            for live in self._live.values():
-                for detector in sorted(live, key=lambda d: not d.settling):
-                    detector.finish(self._end - 1)
+        self._close_every_live(gap=False)
         self._restart()
         return self._take_events()
+
+    def _close_every_live(self, gap: bool) -> None:
+        """The stream's end or a tracking gap: close the repetition under way of every state machine still in
+        play, not only the first. While the resting end is not known the repetition under way may be the
+        other end's (UI-PRMD m05 s02 e07 ends on its way back to standing while the seated machine is in a
+        first repetition begun at the sit). Those already on their way back first: a whole repetition is
+        counted, and one overlapping it is then not."""
+        if not self._times:
+            return
+        self._process(lambda k: True)
+        for live in self._live.values():
+            for detector in sorted(live, key=lambda d: not d.settling):
+                detector.finish(self._end - 1, gap)
 
     def _take_events(self) -> list[Event]:
         events, self._events = self._events, []
@@ -518,14 +523,8 @@ class RepetitionDetector:
         self._clear_history()
 
     def _interrupt(self) -> None:
-        """A gap in tracking: drop into 'not seen at rest' after cutting off the repetition in progress."""
-        self._process(lambda k: True)
-        for detector in self.sides:
-            if detector.rep is not None and detector.baseline is not None:
-                if detector.settling:
-                    detector.close(detector.rep.trough_at)
-                else:
-                    detector.close(self._end - 1, interrupted=True)
+        """A gap in tracking: drop into 'not seen at rest' after cutting off the repetitions in progress."""
+        self._close_every_live(gap=True)
         self._restart()
 
     def _append(self, t: float, values: np.ndarray, listed: list[float], angles: Mapping[str, float]) -> None:

@@ -418,13 +418,17 @@ class SideDetector:
         self._announce_if_due(t_end, rep)
         owner.report(self, rep, end, interrupted)
 
-    def finish(self, last: int) -> None:
-        """Close the repetition in progress at the end of the stream."""
+    def finish(self, last: int, gap: bool = False) -> None:
+        """Close the repetition in progress at the end of the stream, or (`gap`) at a tracking gap, which cuts
+        off a repetition not yet on its way back."""
         rep = self.rep
         if rep is None or self.baseline is None:
             return
         if self.settling:
             self.close(rep.trough_at)
+            return
+        if gap:
+            self.close(last, interrupted=True)
             return
         if self.orientation < 0:
             return  # ended at the profile's own rest (seated): not a repetition cut off
