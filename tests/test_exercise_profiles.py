@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import re
 
+import numpy as np
 import pytest
 
 from kinescore.cli import main
@@ -227,27 +228,31 @@ def test_forearm_elevation_is_the_angle_of_the_forearm_to_the_trunk_on_either_sh
         assert forearm(math.pi, math.pi + math.pi / 2, r + math.pi) == pytest.approx(value, abs=1e-6)
 
 
-def test_trunk_tilt_is_the_thorax_sagittal_tilt_in_the_room_through_the_models_kinematics():
-    """trunk_tilt = pelvis_tilt + lumbar_extension (+ backward): the head-over-neck line of the model's
-    thorax (Pinocchio's kinematics) tilts by exactly that in the sagittal plane, so a pelvis tilted back
-    under a flexed lumbar (a raised leg) leaves the trunk upright; to first order with list and bending."""
-    import math
-
+def _thorax_line_and_derived(derived_name: str, **angles_deg: float) -> tuple[np.ndarray, float]:
+    """The head-over-neck line of the lumbar3 model's thorax (Pinocchio's kinematics) at these coordinates
+    (deg, the rest neutral), and the derived angle `derived_name` of them (deg)."""
     from kinescore.exercise.derived import all_derived_angles
     from kinescore.model import BodyModel
     from kinescore.sensors.mapping import MODEL_JOINT_CENTRES
 
     model = BodyModel("lumbar3")
     head, neck = MODEL_JOINT_CENTRES.index("Head"), MODEL_JOINT_CENTRES.index("SpineShoulder")
+    params = model.neutral()
+    for name, value in angles_deg.items():
+        params[model.index(name)] = np.radians(value)
+    line = model.positions(params)[head] - model.positions(params)[neck]
+    coordinates = dict(zip(model.coordinate_names, params[: len(model.coordinate_names)], strict=True))
+    return line, float(np.degrees(all_derived_angles(coordinates, (derived_name,))[derived_name]))
+
+
+def test_trunk_tilt_is_the_thorax_sagittal_tilt_in_the_room_through_the_models_kinematics():
+    """trunk_tilt = pelvis_tilt + lumbar_extension (+ backward): the head-over-neck line of the model's
+    thorax (Pinocchio's kinematics) tilts by exactly that in the sagittal plane, so a pelvis tilted back
+    under a flexed lumbar (a raised leg) leaves the trunk upright; to first order with list and bending."""
 
     def thorax_tilt_deg(**angles_deg: float) -> tuple[float, float]:
-        params = model.neutral()
-        for name, value in angles_deg.items():
-            params[model.index(name)] = math.radians(value)
-        line = model.positions(params)[head] - model.positions(params)[neck]
-        coordinates = dict(zip(model.coordinate_names, params[: len(model.coordinate_names)], strict=True))
-        derived = all_derived_angles(coordinates, ("trunk_tilt",))
-        return math.degrees(-math.atan2(line[0], line[1])), math.degrees(derived["trunk_tilt"])
+        line, derived = _thorax_line_and_derived("trunk_tilt", **angles_deg)
+        return float(np.degrees(-np.arctan2(line[0], line[1]))), derived
 
     for tilt, extension in ((18.0, -18.0), (0.0, -20.0), (10.0, 5.0), (-25.0, 10.0)):
         room, derived = thorax_tilt_deg(pelvis_tilt=tilt, lumbar_extension=extension)
@@ -255,6 +260,27 @@ def test_trunk_tilt_is_the_thorax_sagittal_tilt_in_the_room_through_the_models_k
         assert room == pytest.approx(derived, abs=1e-9)
     room, derived = thorax_tilt_deg(pelvis_tilt=10.0, lumbar_extension=-30.0, pelvis_list=5.0, lumbar_bending=5.0)
     assert room == pytest.approx(derived, abs=0.5)
+
+
+def test_trunk_side_tilt_is_the_thorax_sideways_tilt_in_the_room_through_the_models_kinematics():
+    """trunk_side_tilt = pelvis_list + lumbar_bending (+ to the right): the head-over-neck line of the model's
+    thorax (Pinocchio's kinematics) leaves the room's sagittal plane by exactly that with the lumbar not
+    flexed, whatever the pelvis tilt, so a pelvis listing under a lumbar bending the other way leaves the
+    trunk upright; to first order with a flexed lumbar and a turned pelvis (a side lunge's trunk: 20° of
+    lumbar flexion over a pelvis turned 3° make 10° read 8.7°)."""
+
+    def side_tilt_deg(**angles_deg: float) -> tuple[float, float]:
+        line, derived = _thorax_line_and_derived("trunk_side_tilt", **angles_deg)
+        return float(np.degrees(np.arcsin(line[2] / np.linalg.norm(line)))), derived
+
+    for tilt, listed, bending in ((0.0, 8.0, 0.0), (0.0, 0.0, -12.0), (-30.0, 10.0, -10.0), (-20.0, -6.0, 15.0)):
+        room, derived = side_tilt_deg(pelvis_tilt=tilt, pelvis_list=listed, lumbar_bending=bending)
+        assert derived == pytest.approx(listed + bending)
+        assert room == pytest.approx(derived, abs=1e-9)
+    room, derived = side_tilt_deg(
+        pelvis_tilt=-20.0, lumbar_extension=-20.0, pelvis_list=5.0, lumbar_bending=5.0, pelvis_rotation=3.0
+    )
+    assert room == pytest.approx(derived, abs=1.5)
 
 
 def test_overrides_are_data_and_text_is_read_only_by_parse_assignments():

@@ -13,6 +13,11 @@ then the Z-X-Y ball joint f, a, r, then the elbow hinge h about +Z; the left sid
 leaves the vertical component unchanged) the forearm direction in the clavicle frame is
 Rz(f) Rx(a) (cos r sin h, −cos h, −sin r sin h), and its vertical component in the thorax frame is
 cos e · D_y + sin e · D_z.
+
+`trunk_tilt` and `trunk_side_tilt`: the thorax's forward-backward and sideways tilt in the room, the pelvis's
+angle plus the lumbar's about the same axis (tilt + extension about +Z, list + bending about +X; positive
+backward and to the right). A therapist sees the trunk lean in the room: a pelvis listing under a lumbar
+bending the other way leaves the trunk upright.
 """
 
 from __future__ import annotations
@@ -35,10 +40,11 @@ def _forearm_elevation(flexion: float, adduction: float, rotation: float, elbow:
     return math.acos(min(max(-vertical, -1.0), 1.0))
 
 
-def _trunk_tilt(pelvis_tilt: float, lumbar_extension: float) -> float:
-    # Both turn about the same right (+Z) axis, first in their Euler sequences: their sum is the thorax's
-    # sagittal tilt in the room, to first order in the pelvis list and the lumbar bending.
-    return pelvis_tilt + lumbar_extension
+def _thorax_in_the_room(pelvis: float, lumbar: float) -> float:
+    # The pelvis's and the lumbar's angle about the same axis: their sum is the thorax's tilt in the room
+    # about it, exact for the tilt (first in both Euler sequences) to first order in the list and bending,
+    # and for the sideways tilt to first order in the lumbar extension and the pelvis rotation between them.
+    return pelvis + lumbar
 
 
 def _arm(suffix: str) -> tuple[str, ...]:
@@ -49,7 +55,8 @@ def _arm(suffix: str) -> tuple[str, ...]:
 EXERCISE_DERIVED: dict[str, tuple[tuple[str, ...], Callable[..., float]]] = {
     "forearm_elevation_r": (_arm("r"), _forearm_elevation),
     "forearm_elevation_l": (_arm("l"), _forearm_elevation),
-    "trunk_tilt": (("pelvis_tilt", "lumbar_extension"), _trunk_tilt),
+    "trunk_tilt": (("pelvis_tilt", "lumbar_extension"), _thorax_in_the_room),
+    "trunk_side_tilt": (("pelvis_list", "lumbar_bending"), _thorax_in_the_room),
 }
 # Every derived angle a profile may name: the model's and the exercise step's.
 ALL_DERIVED: dict[str, tuple[tuple[str, ...], Callable[..., float]]] = {**DERIVED_ANGLES, **EXERCISE_DERIVED}
