@@ -438,7 +438,16 @@ def test_well_formed_fast_path_equals_the_field_by_field_reading() -> None:
         tracking[(k + 3) % 25] = TrackingState.INFERRED
         objs.append(json.loads(json.dumps(frame_to_json(Frame(frame.t, positions, tracking)))))
     assert all(len(o["joints"]) == 24 for o in objs) and all("inferred" in o["tracking"].values() for o in objs)
-    for obj in objs:
+    # Its shortcuts too: every joint in the Kinect's order, the joints or the states in another order, no states.
+    whole = [
+        json.loads(json.dumps(frame_to_json(f))) for f in synthesize("deep_squat", reps=1, seed=1).recording.frames[::9]
+    ]
+    assert all(len(o["joints"]) == 25 for o in whole)
+    for obj in whole[:4] + objs[:4]:
+        objs.append({**obj, "joints": dict(reversed(obj["joints"].items()))})
+        objs.append({**obj, "tracking": dict(reversed(obj["tracking"].items()))})
+        objs.append({key: value for key, value in obj.items() if key != "tracking"})
+    for obj in whole + objs:
         fast = jsonl._well_formed_frame(obj, 1.0)
         assert fast is not None
         checked = jsonl._checked_frame(obj, "<test>", None, 1.0)

@@ -23,6 +23,7 @@ from __future__ import annotations
 import difflib
 import json
 import math
+from itertools import chain
 from pathlib import Path
 from typing import Any
 
@@ -131,29 +132,77 @@ _TRACKED = int(TrackingState.TRACKED)
 _NOT_TRACKED = int(TrackingState.NOT_TRACKED)
 _NOWHERE = np.full((N_KINECT_JOINTS, 3), np.nan)
 _IN_KINECT_ORDER = list(range(N_KINECT_JOINTS))  # a frame of every joint, in order (what the sensors send)
+_KINECT_NAMES = list(KINECT_JOINTS)
+_THREE, _FLOAT = {3}, {float}
 
 
 def _well_formed_frame(obj: Any, unit_scale: float) -> Frame | None:
     """The frame of a well-formed object, checked wholesale; None if anything is off (or merely unusual,
     e.g. integer or null coordinates), and `frame_from_json` then checks field by field and says what.
 
-    A live service decodes every sensor message: this path is ~6× faster than the field-by-field one.
+    A live service decodes every sensor message: this path is ~6× faster than the field-by-field one. Its
+    checks are C-level passes over the whole frame (the lengths, then the types of the 75 coordinates, in
+    one flat list that numpy reads at a third of the cost of the 25 lists); what sensors send (every joint,
+    its state named for each, both in the Kinect's order) skips the per-joint lookups.
     """
     if type(obj) is not dict or not _FRAME_KEY_SET.issuperset(obj) or obj.get("schema", FRAME_SCHEMA) != FRAME_SCHEMA:
         return None
     t, joints, tracking_obj = obj.get("t"), obj.get("joints"), obj.get("tracking", {})
     if type(t) is not float or type(joints) is not dict or type(tracking_obj) is not dict:
         return None
-    index = [KINECT_INDEX.get(name, -1) for name in joints]
+    names = list(joints)
+    in_order = names == _KINECT_NAMES
+    index = _IN_KINECT_ORDER if in_order else [KINECT_INDEX.get(name, -1) for name in names]
     if -1 in index:
         return None
-    try:
-        for x, y, z in joints.values():
-            if type(x) is not float or type(y) is not float or type(z) is not float:
-                return None
-    except (TypeError, ValueError):  # not three values
+    codes = _tracking_codes(names, index, joints, tracking_obj)
+    if codes is None:
         return None
-    # (The states in a list and one array: numpy's item assignment costs more than Python's.)
+    tracking = np.array(codes, dtype=np.int8)
+    if not index:
+        return Frame.checked(t, _NOWHERE.copy(), tracking) if abs(t) <= MAX_ABS_TIME_S else None
+    rows = joints.values()
+    try:
+        if set(map(len, rows)) != _THREE:  # (a string of three characters passes: its items are not floats)
+            return None
+        flat = list(chain.from_iterable(rows))
+    except TypeError:  # a coordinate triple that is a number, null ...
+        return None
+    if set(map(type, flat)) != _FLOAT:
+        return None
+    values = np.array(flat, dtype=np.float64).reshape(-1, 3)
+    if not (abs(t) <= MAX_ABS_TIME_S and np.abs(values).max() <= MAX_ABS_VALUE):  # NaN fails it too
+        return None
+    scaled = values * unit_scale if unit_scale != 1.0 else values
+    if in_order:
+        positions = scaled  # (a new array: every joint, in order)
+    else:
+        positions = _NOWHERE.copy()
+        positions[index] = scaled
+    if not values.all():  # a zero somewhere: is a joint the Kinect's (0, 0, 0), one it did not deliver?
+        zero = np.asarray(index)[~values.any(axis=1)]
+        positions[zero] = np.nan
+        tracking[zero] = TrackingState.NOT_TRACKED
+    return Frame.checked(t, positions, tracking)  # every joint given is finite: no NaN row is tracked
+
+
+def _tracking_codes(names: list[str], index: list[int], joints: dict, tracking_obj: dict) -> list[int] | None:
+    """The 25 joints' state codes (Kinect order) of a frame's `tracking` (a joint given without one is
+    tracked, one not given is not); None if a state or a name is not one. (A list, made into one array:
+    numpy's item assignment costs more than Python's.)"""
+    if list(tracking_obj) == names:  # a state for every joint given, in the same order (what sensors send)
+        try:
+            given = list(map(_TRACKING_CODES.get, tracking_obj.values()))
+        except TypeError:  # a state that is a list or an object
+            return None
+        if None in given:
+            return None
+        if index is _IN_KINECT_ORDER:
+            return given
+        codes = [_NOT_TRACKED] * N_KINECT_JOINTS
+        for i, code in zip(index, given, strict=True):
+            codes[i] = code
+        return codes
     codes = [_NOT_TRACKED] * N_KINECT_JOINTS
     for i in index:
         codes[i] = _TRACKED
@@ -163,23 +212,7 @@ def _well_formed_frame(obj: Any, unit_scale: float) -> Frame | None:
             return None
         if name in joints:
             codes[KINECT_INDEX[name]] = code
-    tracking = np.array(codes, dtype=np.int8)
-    if not index:
-        return Frame.checked(t, _NOWHERE.copy(), tracking) if abs(t) <= MAX_ABS_TIME_S else None
-    values = np.array(list(joints.values()), dtype=np.float64)
-    if not (abs(t) <= MAX_ABS_TIME_S and np.abs(values).max() <= MAX_ABS_VALUE):  # NaN fails it too
-        return None
-    scaled = values * unit_scale if unit_scale != 1.0 else values
-    if index == _IN_KINECT_ORDER:
-        positions = scaled  # (a new array: every joint, in order)
-    else:
-        positions = _NOWHERE.copy()
-        positions[index] = scaled
-    if not values.all():  # a zero somewhere: is a joint the Kinect's (0, 0, 0), one it did not deliver?
-        rows = np.asarray(index)[~values.any(axis=1)]
-        positions[rows] = np.nan
-        tracking[rows] = TrackingState.NOT_TRACKED
-    return Frame.checked(t, positions, tracking)  # every joint given is finite: no NaN row is tracked
+    return codes
 
 
 def frame_from_json(
