@@ -9,6 +9,8 @@ Rows that are NaN give NaN angles for the coordinates they determine.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from kinescore.model.body import BodyModel
@@ -16,6 +18,7 @@ from kinescore.sensors.mapping import MODEL_JOINT_CENTRES
 
 _C = {name: i for i, name in enumerate(MODEL_JOINT_CENTRES)}
 _MIRROR = np.array([1.0, 1.0, -1.0])
+TWO_PI = 2.0 * np.pi
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -65,9 +68,15 @@ def _ball_and_hinge(d_upper: np.ndarray, d_lower: np.ndarray, hinge_sign: float)
 
 def _wrap_into(value: float, lower: float, upper: float) -> float:
     """The 2π-equivalent of an angle that lies in [lower, upper], or the one nearest to it."""
-    candidates = value + 2.0 * np.pi * np.arange(-2, 3)
-    violation = np.maximum(lower - candidates, 0.0) + np.maximum(candidates - upper, 0.0)
-    return float(candidates[np.argmin(violation + 1e-9 * np.abs(candidates))])
+    # Scalar floats, not a numpy array of the five candidates: ~40 calls a frame, and a (re)start of the
+    # filter runs this on a live worker's frame thread (same values, bit for bit).
+    best, best_score = value, math.inf
+    for turns in (-2, -1, 0, 1, 2):
+        candidate = value + TWO_PI * turns
+        score = max(lower - candidate, 0.0) + max(candidate - upper, 0.0) + 1e-9 * abs(candidate)
+        if score < best_score:
+            best, best_score = candidate, score
+    return float(best)
 
 
 # The second Euler branch is taken only when the limits rule the first out by more than this: with a
@@ -110,9 +119,10 @@ def geometric_parameters(model: BodyModel, centres: np.ndarray) -> np.ndarray:
             out[model.index(name)] = value
 
     def length(name: str, *pairs: tuple[str, str]) -> None:
-        values = [np.linalg.norm(p[_C[b]] - p[_C[a]]) for a, b in pairs]
-        values = [v for v in values if np.isfinite(v)]
-        out[model.n_coords + model.length_index(name)] = float(np.mean(values)) if values else np.nan
+        # math on scalars, as np.linalg.norm and np.mean compute them (same bits, a third of the frame's cost).
+        values = [math.sqrt(d.dot(d)) for d in (p[_C[b]] - p[_C[a]] for a, b in pairs)]
+        values = [v for v in values if math.isfinite(v)]
+        out[model.n_coords + model.length_index(name)] = sum(values) / len(values) if values else np.nan
 
     base, hip_r, hip_l = p[_C["SpineBase"]], p[_C["HipRight"]], p[_C["HipLeft"]]
     out[model.index("pelvis_tx") : model.index("pelvis_tz") + 1] = base
