@@ -35,18 +35,23 @@ repetition:
 # Compensations against the person's own: after 3 counted repetitions a compensation is flagged when its
 # excursion exceeds the median of theirs by threshold_deg (the filter reads a secondary joint of one
 # person differently from another's). The threshold is 1.2 x the largest such excess over UI-PRMD s01's
-# 7 other correct repetitions through the CEKF (HEAD 7d636c9, after the restart rules went off 160c8e9),
-# at least 4 deg (the noise floor).
+# 7 other correct repetitions through the CEKF (HEAD 4f427e0), at least 4 deg (the noise floor).
 compensation_own_reps: 3
 compensations:
   - name: trunk_forward_lean
     description: the trunk bends forward
     coordinate: lumbar_extension
     direction: negative
-    threshold_deg: 13
+    threshold_deg: 13.4
     penalty: 10
+  # The trunk's sideways tilt in the room (pelvis list + lumbar bending), not the lumbar's bending alone:
+  # in a lunge the pelvis lists and the lumbar bends back to keep the trunk upright (UI-PRMD's Vicon,
+  # correct lunges s01/s02: thorax tilt ROM 5.3/9.3 deg, pelvis list against lumbar bending 11.4/14.0),
+  # and the incorrect lunges tilt the thorax (s02's Vicon 13.6 deg). Through the CEKF s01's correct
+  # repetitions go 4.6-9.7 deg beyond their own first 3, the incorrect 4.0-54 (7 of 9 beyond 11.6); on
+  # the lumbar's bending alone 0.6 against -0.2-4.7 deg, the 4 deg floor catching 1 of 9.
   - name: trunk_side_lean
     description: the trunk leans to one side
-    coordinate: lumbar_bending
-    threshold_deg: 4
+    coordinate: trunk_side_tilt
+    threshold_deg: 11.6
     penalty: 5
