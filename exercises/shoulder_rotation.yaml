@@ -44,19 +44,30 @@ repetition:
 # person differently from another's). The threshold is 1.2 x the largest such excess over UI-PRMD s01's
 # 7 other correct repetitions through the CEKF (HEAD a928327), at least 4 deg (the noise floor).
 compensation_own_reps: 3
+# The upper arm's drop is judged on the rotating arm (limb: moving) by its level: how far below the person's
+# own usual lowest elevation it goes, not how far it falls from where this repetition started. On UI-PRMD's
+# Vicon the level tells correct from incorrect (s01: lowest elevation >= 81.2 deg in every correct rotation,
+# <= 79.7 in every incorrect one) where the fall from the start does not (s01's correct rotations fall
+# 8-17 deg, its incorrect ones 1-6 mostly); s02's correct e08 starts 6-8 deg higher than the others and
+# falls back to their usual level (Vicon -8.1, CEKF -12.8 from its start), which the fall flagged. Rule on
+# the CEKF's level (H3, session 10, HEAD 4f427e0): s01's correct excess at most 2.9 -> 4 (the floor).
 compensations:
   - name: upper_arm_drop_right
-    description: the right upper arm drops from shoulder height
+    description: the right upper arm drops below shoulder height
     coordinate: shoulder_elevation_r
     direction: negative
     threshold_deg: 4
     penalty: 5
+    limb: moving
+    measure: level
   - name: upper_arm_drop_left
-    description: the left upper arm drops from shoulder height
+    description: the left upper arm drops below shoulder height
     coordinate: shoulder_elevation_l
     direction: negative
     threshold_deg: 4
     penalty: 5
+    limb: moving
+    measure: level
   - name: trunk_side_lean
     description: the trunk leans to one side
     coordinate: lumbar_bending

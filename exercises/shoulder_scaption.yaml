@@ -47,15 +47,40 @@ compensations:
     direction: positive
     threshold_deg: 4
     penalty: 5
+# The elbows are judged on the hanging arm only (limb: still): the raised arm's elbow bends 2-9 deg on the
+# Vicon in correct and incorrect raises alike (UI-PRMD s01, s02), and the CEKF reads it bending 12-38 deg,
+# drifting up along a set (s02's correct e07-e09 flagged against their own first 3). The raised arm is
+# judged on how high it goes (limb: moving, measure: level: beyond the person's own usual top): s01's
+# incorrect raises go over shoulder height (Vicon 98-114 deg against 72-94 for the correct ones; s02: 2 of
+# 10 incorrect at 101-104). Rule (H3, session 10, HEAD 4f427e0, s01's correct excess at most 5.7) -> 6.8.
+# UI-PRMD raises the right arm only: the left arm's thresholds are the right's, mirrored.
   - name: elbow_bend_right
-    description: the right elbow bends
+    description: the right elbow bends while the left arm is raised
     coordinate: elbow_flex_r
     direction: positive
-    threshold_deg: 5
+    threshold_deg: 4
     penalty: 5
+    limb: still
   - name: elbow_bend_left
-    description: the left elbow bends
+    description: the left elbow bends while the right arm is raised
     coordinate: elbow_flex_l
     direction: positive
     threshold_deg: 4
     penalty: 5
+    limb: still
+  - name: arm_high_right
+    description: the right arm goes higher than usual, over shoulder height
+    coordinate: shoulder_elevation_r
+    direction: positive
+    threshold_deg: 6.8
+    penalty: 5
+    limb: moving
+    measure: level
+  - name: arm_high_left
+    description: the left arm goes higher than usual, over shoulder height
+    coordinate: shoulder_elevation_l
+    direction: positive
+    threshold_deg: 6.8
+    penalty: 5
+    limb: moving
+    measure: level

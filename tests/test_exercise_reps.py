@@ -24,6 +24,7 @@ from kinescore.exercise import (
     load_profile,
 )
 from kinescore.exercise.events import SidesMismatch
+from kinescore.exercise.feedback import Feedback
 from kinescore.model import COORDINATE_NAMES
 
 RATE = 30.0
@@ -644,3 +645,100 @@ def test_a_tracking_gap_on_the_way_back_closes_the_other_ends_repetition_too():
     reps = [e for e in events if isinstance(e, RepCompleted)]
     assert [(r.partial, round(r.t_start, 1)) for r in reps] == [(False, 0.0)]
     assert reps[0].t_end == pytest.approx(1.8, abs=0.1)
+
+
+def scaption_pose(side: str, level: np.ndarray) -> dict[str, np.ndarray]:
+    """One arm raised (abduction), its elbow read bending 20 deg at the top as the Kinect reads a raised
+    elbow (UI-PRMD m10: CEKF 12-38 deg where the Vicon says 2-9)."""
+    s = "r" if side == "right" else "l"
+    return {f"arm_add_{s}": -level, f"elbow_flex_{s}": 20.0 * level / 90.0}
+
+
+def test_alternating_compensations_judged_on_the_limb_of_the_repetition():
+    """shoulder_scaption, arms in turn: the raised arm's elbow (limb: still, not judged) bends 20 deg in every
+    raise and is never flagged; each arm's height (limb: moving, measure: level) is judged against that arm's
+    own first 3 raises, not against a median of both arms' (the other arm's height stays down); the hanging
+    arm's elbow bending 12 deg in a right raise is flagged as the left elbow's."""
+    plan: list = [("rest", 1.5)]
+    heights = [90.0] * 8 + [110.0, 90.0]  # right, left, right, ...: the 9th (right) 20 deg over its own
+    for i, height in enumerate(heights):
+        plan += [("rep", 3.0, "right" if i % 2 == 0 else "left", height), ("rest", 1.2)]
+    hanging_bend_at = 1.5 + 6 * 4.2  # the 7th raise (right)
+
+    def pose(side: str, level: np.ndarray) -> dict[str, np.ndarray]:
+        out = scaption_pose(side, level)
+        if side == "right":
+            t = np.arange(level.size) / RATE
+            window = (t > hanging_bend_at) & (t < hanging_bend_at + 3.0)
+            out["elbow_flex_l"] = np.where(window, 12.0 * level / 90.0, 0.0)
+        return out
+
+    result = run("shoulder_scaption", plan, pose, rest={"arm_add_r": -10.0, "arm_add_l": -10.0})
+    reps = result.reps
+    assert [r.side for r in reps] == ["right", "left"] * 5 and not any(r.partial for r in reps)
+    flags = [sorted(p.name for p in r.score.penalties) for r in reps]
+    assert flags[:6] == [[]] * 6  # the first 3 of each arm set its own (nothing judged before)
+    assert flags[6] == ["elbow_bend_left"]
+    assert flags[7] == [] and flags[9] == []
+    assert flags[8] == ["arm_high_right"]
+    high = next(p for p in reps[8].score.penalties if p.name == "arm_high_right")
+    assert high.excursion == pytest.approx(20.0, abs=2.0) and high.threshold == pytest.approx(6.8)
+    history = result.detector.history.excursions
+    assert "elbow_bend_right" not in history[0] and "arm_high_left" not in history[0]  # a right raise
+
+
+def rotation_pose(side: str, level: np.ndarray) -> dict[str, np.ndarray]:
+    """The right forearm turned forward and down from upright, the upper arm out at shoulder height."""
+    return {"arm_rot_r": level}
+
+
+def test_upper_arm_drop_is_judged_by_its_level_against_the_persons_own():
+    """shoulder_rotation's upper_arm_drop (measure: level): a rotation started with the upper arm 8 deg higher
+    than usual that comes back down to the usual height is not a drop (UI-PRMD m09 s02 e08: its Vicon falls
+    8.1 deg from a high start to the person's usual level, and the fall from the start was flagged); one that
+    goes 8 deg below the usual height is."""
+    n_reps, high_start, low = 6, 4, 5
+    plan: list = [("rest", 1.5)]
+    for _ in range(n_reps):
+        plan += [("rep", 2.5, "right", 70.0), ("rest", 1.5)]
+    starts = [1.5 + i * 4.0 for i in range(n_reps)]
+
+    def pose(side: str, level: np.ndarray) -> dict[str, np.ndarray]:
+        t = np.arange(level.size) / RATE
+        out = rotation_pose(side, level)
+        lift = np.zeros(level.size)
+        up = (t > starts[high_start] - 1.0) & (t < starts[high_start] + 2.5)
+        lift[up] = 8.0 * np.clip((starts[high_start] + 1.25 - t[up]) / 1.25, 0.0, 1.0)  # high at the start only
+        drop = (t > starts[low]) & (t < starts[low] + 2.5)
+        lift[drop] = -8.0 * level[drop] / 70.0
+        out["arm_add_r"] = -lift
+        return out
+
+    t, samples, _ = script(plan, pose, rest={"arm_add_r": -90.0, "arm_rot_r": -75.0, "elbow_flex_r": 90.0})
+    detector = RepetitionDetector(load_profile("shoulder_rotation"))
+    feedback = Feedback(detector)
+    events, cued = [], []
+    for ti, sample in zip(t, samples, strict=True):
+        events += detector.update(float(ti), sample)
+        cued += [float(ti) for c in feedback.cues(float(ti)) if c.code == "compensation.upper_arm_drop_right"]
+    reps = [e for e in events + detector.finish(float(t[-1])) if isinstance(e, RepCompleted)]
+    assert len(reps) == n_reps and all(r.side == "right" for r in reps)
+    flags = [[p.name for p in r.score.penalties] for r in reps]
+    assert flags[high_start] == [] and flags[low] == ["upper_arm_drop_right"]
+    drop = reps[low].score.penalties[0]
+    assert drop.excursion == pytest.approx(8.0, abs=1.5) and drop.threshold == pytest.approx(4.0)
+    # The live cue judges the same level: said once, during the low rotation, not in the one begun high.
+    assert len(cued) == 1 and reps[low].t_start <= cued[0] <= reps[low].t_end
+
+
+@pytest.mark.parametrize(
+    ("overrides", "reason"),
+    [
+        ({"compensations.trunk_side_lean.limb": "moving"}, "needs a one-side coordinate"),
+        ({"compensations.trunk_side_lean.measure": "level"}, "needs a direction"),
+        ({"compensation_own_reps": 0}, "set compensation_own_reps"),
+    ],
+)
+def test_a_limb_or_level_compensation_that_cannot_be_judged_is_refused(overrides, reason):
+    with pytest.raises(ValueError, match=reason):
+        load_profile("shoulder_rotation", overrides)

@@ -24,8 +24,11 @@ class _Event(BaseModel):
 class CompensationPenalty(BaseModel):
     name: str
     coordinate: str
-    excursion: float = Field(description="largest departure from the start of the repetition (deg)")
-    threshold: float = Field(description="deg")
+    excursion: float = Field(
+        description="largest departure from the start of the repetition (deg); for a `measure: level` "
+        "compensation, beyond the person's own usual level"
+    )
+    threshold: float = Field(description="how far it was allowed to go (deg)")
     points: float = Field(description="points taken off the score")
 
 

@@ -4,9 +4,9 @@ Read off the repetition detector's state after each sample, never from the futur
 progress bar with `Progress` every frame, and shows or says a `Cue` when something is happening now:
 
 - `compensation.<name>`: a profile's compensation is beyond its threshold during the repetition (the same
-  excursion from the repetition's start, against the same allowance, the person's own baseline included,
-  that the score's penalty measures, on the detector's unsmoothed samples, so it comes as soon as it
-  happens; none before the own baseline is known);
+  excursion from the repetition's start, or level, against the same allowance, the person's own baseline
+  included, on the same limb, that the score's penalty measures, on the detector's unsmoothed samples, so
+  it comes as soon as it happens; none before the own baseline is known);
 - `go_deeper`: the movement has stalled (no new peak for STALL_S) short of GO_DEEPER_FRACTION of the
   target, while there is still time to go on;
 - `slow_down`: the person turns back sooner than SLOW_DOWN_FRACTION of the profile's tempo after the start
@@ -26,7 +26,7 @@ import numpy as np
 from kinescore.exercise.events import Cue, Phase, Progress
 from kinescore.exercise.reps import RepetitionDetector
 from kinescore.exercise.schema import Compensation
-from kinescore.exercise.scoring import excursion
+from kinescore.exercise.scoring import departure, judged_in
 from kinescore.exercise.side_detector import SideDetector
 from kinescore.trusted import trusted
 
@@ -169,11 +169,11 @@ class Feedback:
         starts = self._start_values(side) if allowance else {}
         for compensation, code, text in self._compensation_cues:
             allowed = allowance.get(compensation.name)
-            if allowed is None:
+            if allowed is None or not judged_in(compensation, side.side):
                 continue
             start = starts.get(compensation.name)
             now = detector.coordinate_deg(compensation.coordinate)
-            if start is not None and now is not None and excursion(compensation, now - start) > allowed:
+            if start is not None and now is not None and departure(compensation, now, start) > allowed:
                 due.append((code, text))
         target = side.target
         reached = (rep.peak - side.baseline) / target if target > 0 else 1.0

@@ -143,7 +143,7 @@ class RepetitionDetector:
         if earlier is not None:
             self.history.extend(earlier)
         self._own_tempo: Exercise | None = None
-        self._own_excursions: dict[str, float] | None = None
+        self._own_excursions: tuple[int, dict[str, float]] | None = None  # (from how many repetitions, by name)
         self._allowance: dict[str, float] | None = None
         signals = exercise.repetition.signals
         # The left and right signals a 'both' profile may also name let each repetition's limbs be compared.
@@ -329,30 +329,40 @@ class RepetitionDetector:
         return self._own_tempo
 
     def _excursion_baseline(self) -> dict[str, float]:
-        """With `compensation_own_reps` = N, once N repetitions are counted: per compensation the median
-        of their excursions, which a repetition's must exceed by the threshold (the filter reads a
-        secondary joint of one person differently from another's: in UI-PRMD's correct sit-to-stands the
-        right hip's adduction moves by a median 13 deg for s02 through the CEKF, 2 for s01). Empty
-        before, or without."""
+        """With `compensation_own_reps` = N: per compensation judged in N counted repetitions (a `limb`
+        compensation only in those of its side), the median of its first N excursions, which a repetition's
+        must exceed by the threshold (the filter reads a secondary joint of one person differently from
+        another's: in UI-PRMD's correct sit-to-stands the right hip's adduction moves by a median 13 deg for
+        s02 through the CEKF, 2 for s01). Empty before, or without."""
         wanted = self.exercise.compensation_own_reps
         if wanted == 0 or len(self.history.excursions) < wanted:
             return {}
-        if self._own_excursions is None:
-            first = self.history.excursions[:wanted]
-            self._own_excursions = {name: float(np.median([e[name] for e in first])) for name in first[0]}
-        return self._own_excursions
+        if self._own_excursions is None or self._own_excursions[0] != len(self.history.excursions):
+            own: dict[str, float] = {}
+            for compensation in self.exercise.compensations:
+                name = compensation.name
+                first = [e[name] for e in self.history.excursions if name in e][:wanted]
+                if len(first) == wanted:
+                    own[name] = float(np.median(first))
+            self._own_excursions = (len(self.history.excursions), own)
+        return self._own_excursions[1]
 
     def compensation_allowance(self) -> dict[str, float] | None:
         """How far each compensation may go (deg, by name) before it is flagged: its threshold, beyond the
-        person's own median excursion with `compensation_own_reps` = N. None until those N repetitions are
-        counted: the person's own is not known yet, and judged against 0 the first N correct repetitions
-        were flagged on all 7 UI-PRMD movements measured, 3 of 3 for both subjects on 5 (the CEKF reads a
-        trunk or hip 10-25 deg off in every repetition, which the own baseline takes away)."""
-        wanted = self.exercise.compensation_own_reps
-        if wanted > 0 and len(self.history.excursions) < wanted:
+        person's own median excursion with `compensation_own_reps` = N, for those judged in N counted
+        repetitions so far. None until there is one: the person's own is not known yet, and judged against 0
+        the first N correct repetitions were flagged on all 7 UI-PRMD movements measured, 3 of 3 for both
+        subjects on 5 (the CEKF reads a trunk or hip 10-25 deg off in every repetition, which the own
+        baseline takes away)."""
+        if self.exercise.compensation_own_reps == 0:
+            if self._allowance is None:
+                self._allowance = compensation_allowance(self.exercise)
+            return self._allowance
+        baseline = self._excursion_baseline()
+        if not baseline:
             return None
-        if self._allowance is None:
-            self._allowance = compensation_allowance(self.exercise, self._excursion_baseline())
+        if self._allowance is None or len(self._allowance) != len(baseline):
+            self._allowance = compensation_allowance(self.exercise, baseline)
         return self._allowance
 
     def _own_amplitude(self, side: Side) -> float | None:
@@ -400,7 +410,9 @@ class RepetitionDetector:
             symmetry = ratio_symmetry(amplitude, peer_amplitude)
         else:
             symmetry = None
-        excursions = compensation_excursions(exercise, degrees, {c: float(v[0]) for c, v in degrees.items()})
+        excursions = compensation_excursions(
+            exercise, degrees, {c: float(v[0]) for c, v in degrees.items()}, judged_side
+        )
         allowance = self.compensation_allowance()
         penalties = [] if allowance is None else compensation_penalties(exercise, excursions, allowance)
         duration = self.time(end) - rep.t_start

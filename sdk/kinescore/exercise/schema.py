@@ -170,6 +170,25 @@ class Compensation(_Strict):
     direction: Literal["any", "positive", "negative"] = "any"
     threshold_deg: float = Field(gt=0)
     penalty: float = Field(ge=0, le=100, description="points taken off the score")
+    limb: Literal["any", "moving", "still"] = Field(
+        default="any",
+        description="a one-side coordinate (_r/_l) judged only in repetitions of its own side (moving: the limb "
+        "doing the repetition) or only in those of the other side (still: the limb that should stay); any: in "
+        "every repetition",
+    )
+    measure: Literal["change", "level"] = Field(
+        default="change",
+        description="change: how far the coordinate moved from where it was at the repetition's start; level: "
+        "how far it went beyond the person's own usual extreme (needs compensation_own_reps and a direction)",
+    )
+
+    @model_validator(mode="after")
+    def _can_be_judged(self) -> Compensation:
+        if self.limb != "any" and not self.coordinate.endswith(("_r", "_l")):
+            raise ValueError(f"limb '{self.limb}' needs a one-side coordinate (_r or _l), not '{self.coordinate}'")
+        if self.measure == "level" and self.direction == "any":
+            raise ValueError("measure 'level' needs a direction (positive or negative)")
+        return self
 
 
 class ScoreWeights(_Strict):
@@ -236,6 +255,15 @@ class Exercise(_Strict):
             if not end < start:
                 raise ValueError(f"end level ({end:.1f}°) must be below the start level ({start:.1f}°)")
         return repetition
+
+    @model_validator(mode="after")
+    def _level_needs_own(self) -> Exercise:
+        levels = [c.name for c in self.compensations if c.measure == "level"]
+        if levels and self.compensation_own_reps == 0:
+            raise ValueError(
+                f"compensations {levels} measure 'level' against the person's own: set compensation_own_reps"
+            )
+        return self
 
     def signal(self, side: Side) -> SignalSpec:
         return self.repetition.signals[side]

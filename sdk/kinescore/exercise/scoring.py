@@ -60,6 +60,22 @@ def bilateral_symmetry(rom: Mapping[str, float], exercise: Exercise) -> float | 
     return float(np.mean(parts)) if parts else None
 
 
+def coordinate_side(name: str) -> Side | None:
+    """The limb a one-side coordinate belongs to (`_r`: right, `_l`: left), else None."""
+    return "right" if name.endswith("_r") else ("left" if name.endswith("_l") else None)
+
+
+def judged_in(compensation: Compensation, side: Side) -> bool:
+    """Whether a compensation is judged in a repetition of `side`: `limb: moving` only where its coordinate is
+    the side's own limb, `still` only where it is the other limb's (a scaption's raised elbow is not the
+    hanging one's: on UI-PRMD the CEKF reads the raised elbow bending 12-38 deg where the Vicon says 2-9, in
+    correct and incorrect raises alike); a repetition of both sides judges every compensation."""
+    limb = coordinate_side(compensation.coordinate)
+    if compensation.limb == "any" or side == "both" or limb is None:
+        return True
+    return (limb == side) == (compensation.limb == "moving")
+
+
 def excursion(compensation: Compensation, change: np.ndarray | float) -> float:
     """How far a compensation's coordinate went the way it must not (deg; 0 if it did not): the largest
     departure in the compensation's direction of `change`, one value or a series from the repetition's start."""
@@ -78,38 +94,71 @@ def excursion(compensation: Compensation, change: np.ndarray | float) -> float:
     return float(np.max(np.abs(change), initial=0.0))
 
 
+def level(compensation: Compensation, values: np.ndarray | float) -> float:
+    """A `measure: level` compensation's extreme (deg, signed the compensation's way: the highest value for
+    'positive', minus the lowest for 'negative'), of one value or a series; the person's own usual one
+    (`compensation_own_reps`) is what it is judged against."""
+    sign = 1.0 if compensation.direction == "positive" else -1.0
+    if type(values) is float:
+        return sign * values
+    return float(np.max(sign * np.asarray(values, dtype=float)))
+
+
+def departure(compensation: Compensation, now_deg: float, start_deg: float) -> float:
+    """The live value (one frame) a compensation's allowance is compared with: its excursion from the
+    repetition's start, or its level."""
+    if compensation.measure == "level":
+        return level(compensation, now_deg)
+    return excursion(compensation, now_deg - start_deg)
+
+
 def compensation_excursions(
-    exercise: Exercise, series_deg: Mapping[str, np.ndarray], reference_deg: Mapping[str, float]
+    exercise: Exercise, series_deg: Mapping[str, np.ndarray], reference_deg: Mapping[str, float], side: Side = "both"
 ) -> dict[str, float]:
-    """Per compensation, how far its coordinate left its value at the start of the repetition (deg)."""
-    return {
-        c.name: round(excursion(c, np.asarray(series_deg[c.coordinate]) - reference_deg[c.coordinate]), 2)
-        for c in exercise.compensations
-    }
+    """Per compensation judged in a repetition of `side` (`judged_in`): how far its coordinate left its value
+    at the start of the repetition (deg), or its level (`level`) for `measure: level`."""
+    out = {}
+    for c in exercise.compensations:
+        if not judged_in(c, side):
+            continue
+        series = np.asarray(series_deg[c.coordinate])
+        value = level(c, series) if c.measure == "level" else excursion(c, series - reference_deg[c.coordinate])
+        out[c.name] = round(value, 2)
+    return out
 
 
 def compensation_allowance(exercise: Exercise, baseline: Mapping[str, float] | None = None) -> dict[str, float]:
-    """Per compensation, how far its excursion may go before it is flagged (deg, by name): its threshold,
-    beyond the person's own usual excursion (`baseline`, deg by name) where one is given."""
-    return {c.name: c.threshold_deg + (baseline or {}).get(c.name, 0.0) for c in exercise.compensations}
+    """Per compensation, how far its excursion may go before it is flagged (deg, by name): its threshold, or,
+    with `baseline` (the person's own usual excursion by name), its threshold beyond that; a compensation the
+    baseline has not got yet is not judged, nor a `measure: level` one without a baseline."""
+    if baseline is None:
+        return {c.name: c.threshold_deg for c in exercise.compensations if c.measure == "change"}
+    return {c.name: c.threshold_deg + baseline[c.name] for c in exercise.compensations if c.name in baseline}
 
 
 def compensation_penalties(
     exercise: Exercise, excursions: Mapping[str, float], allowance: Mapping[str, float] | None = None
 ) -> list[CompensationPenalty]:
     """The compensations whose excursion went beyond their allowance (`compensation_allowance`; the
-    thresholds alone by default)."""
+    thresholds alone by default), among those judged (in `excursions` and in the allowance). A level's is
+    reported as how far it went beyond the person's own usual level, against its threshold."""
     allowed = compensation_allowance(exercise) if allowance is None else allowance
     penalties = []
     for compensation in exercise.compensations:
-        went = excursions[compensation.name]
-        if went > allowed[compensation.name]:
+        name = compensation.name
+        if name not in excursions or name not in allowed:
+            continue
+        went = excursions[name]
+        if went > allowed[name]:
+            shown, limit = went, allowed[name]
+            if compensation.measure == "level":
+                shown, limit = went - (allowed[name] - compensation.threshold_deg), compensation.threshold_deg
             penalties.append(
                 CompensationPenalty(
-                    name=compensation.name,
+                    name=name,
                     coordinate=compensation.coordinate,
-                    excursion=round(went, 2),
-                    threshold=round(allowed[compensation.name], 2),
+                    excursion=round(shown, 2),
+                    threshold=round(limit, 2),
                     points=compensation.penalty,
                 )
             )
