@@ -217,6 +217,26 @@ def test_shoulder_elevation_of_an_unestimated_frame_is_nan() -> None:
     assert values[1] == pytest.approx([np.arccos(np.cos(0.5) * np.cos(0.2)), 0.5])
 
 
+def test_derived_angles_of_a_coordinate_list_are_derived_angles(model: BodyModel) -> None:
+    """A live session computes the derived angles from the filter's values in the model's order: the same
+    numbers, in the same order, as from the angles by name; none whose source coordinates are not listed."""
+    from kinescore.model.derived import derived_angles, derived_angles_of
+
+    names = model.coordinate_names
+    derived = derived_angles_of(names)
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        values = rng.uniform(-3.0, 3.0, len(names)).tolist()
+        by_name = derived_angles(dict(zip(names, values, strict=True)))
+        got = derived(values)
+        assert list(got.items()) == list(by_name.items()) and set(got) == {
+            "shoulder_elevation_r",
+            "shoulder_elevation_l",
+        }
+    without = [n for n in names if n != "clavicle_elev_l"]
+    assert set(derived_angles_of(without)(values[: len(without)])) == {"shoulder_elevation_r"}
+
+
 # --- model and workspace: one immutable model shared by every thread, a Pinocchio Data per thread ------
 
 

@@ -186,6 +186,7 @@ def test_a_tracking_gap_holds_the_last_measured_pose_after_the_prediction_window
             assert result.quality.pose_held
             assert result.angles_deg == last_measured.angles_deg
             assert result.pelvis_position_m == last_measured.pelvis_position_m
+            assert result.lengths_m == last_measured.lengths_m
         else:
             assert not result.quality.pose_held
     assert sum(r.quality.pose_held for r in results) >= len(gap) - 7

@@ -22,7 +22,8 @@ exercises use it.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
+from operator import itemgetter
 
 
 def _elevation(flexion: float, adduction: float, clavicle: float) -> float:
@@ -47,3 +48,21 @@ def derived_angles(angles: Mapping[str, float]) -> dict[str, float]:
         if all(s in angles for s in sources):
             out[name] = function(*(angles[s] for s in sources))
     return out
+
+
+def derived_angles_of(coordinates: Sequence[str]) -> Callable[[Sequence[float]], dict[str, float]]:
+    """`derived_angles` for one coordinate list: a function of the values in `coordinates`' order (radians)
+    that gives the derived angles computable from those coordinates, the same numbers. A live session's
+    every frame: the sources' places are found once, not looked up by name each frame."""
+    names = list(coordinates)
+    places = []
+    for name, (sources, function) in DERIVED_ANGLES.items():
+        if all(s in names for s in sources):
+            at = [names.index(s) for s in sources]
+            pick = itemgetter(*at) if len(at) > 1 else (lambda values, i=at[0]: (values[i],))
+            places.append((name, function, pick))
+
+    def derived(values: Sequence[float]) -> dict[str, float]:
+        return {name: function(*pick(values)) for name, function, pick in places}
+
+    return derived

@@ -31,7 +31,8 @@ from kinescore.exercise.feedback import Feedback
 from kinescore.filter import ConstrainedEKF
 from kinescore.filter.sensor_noise import tuning_for_sensor
 from kinescore.filter.threads import single_threaded_blas
-from kinescore.model import BodyModel, derived_angles
+from kinescore.model import BodyModel
+from kinescore.model.derived import derived_angles_of
 from kinescore.sensors import Frame
 from kinescore.sensors.frame import DEFAULT_SENSOR_KIND
 from kinescore.sensors.mapping import N_JOINT_CENTRES, model_measurement
@@ -108,10 +109,21 @@ class Session:
         self._translations = np.flatnonzero(~self.model.rotation_mask)
         self._rotation_names = [self._coordinates[i] for i in self._rotations]
         self._translation_names = [self._coordinates[i] for i in self._translations]
-        # What a frame result shows, in one numpy pass: the rotations (in degrees) then the translations.
-        self._shown = np.concatenate([self._rotations, self._translations])
-        self._shown_scale = np.where(self.model.rotation_mask[self._shown], math.degrees(1.0), 1.0)
+        # What a frame result shows, in one numpy pass over the filter's parameters: the rotations (in
+        # degrees) then the translations, rounded to 4 decimals, then the lengths (m), rounded to 5.
+        # (np.round(x, d) is rint(x * 10**d) / 10**d: with a factor per element, the same numbers in one pass.)
+        n_lengths = len(self.model.length_names)
+        self._shown = np.concatenate([self._rotations, self._translations, self.model.n_coords + np.arange(n_lengths)])
+        self._shown_scale = np.concatenate(
+            [
+                np.where(self.model.rotation_mask[self._shown[: self.model.n_coords]], math.degrees(1.0), 1.0),
+                np.ones(n_lengths),
+            ]
+        )
+        self._shown_decimals = np.concatenate([np.full(self.model.n_coords, 1e4), np.full(n_lengths, 1e5)])
         self._n_rotations = len(self._rotations)
+        self._n_shown_coords = self.model.n_coords
+        self._derived = derived_angles_of(self._coordinates)
         self._frames = 0
         self._frames_used = 0
         self._errors = 0
@@ -121,8 +133,9 @@ class Session:
         self._clock_offset = 0.0  # session time = sensor time + offset (changed by a clock jump)
         self._frame_step = DEFAULT_FRAME_STEP_S
         self._last_measured: float | None = None
-        # (t, angles_deg, pelvis_position_m, lengths_m) of the last frame with a measurement.
-        self._last_pose: tuple[float, dict[str, float], dict[str, float], dict[str, float]] | None = None
+        # (t, shown values (rotations in degrees, translations, lengths; rounded), derived angles in degrees)
+        # of the last frame with a measurement.
+        self._last_pose: tuple[float, list[float], list[tuple[str, float]]] | None = None
         self._tracking_lost = False
         self._reps: list[RepCompleted] = []
         self._reps_target = self.profile.exercise.reps
@@ -224,30 +237,35 @@ class Session:
         if out.reinitialised and self._frames_used > 1:
             self._reinitialisations += 1
             events.append(FilterReinitialised(t=t, reason=out.reinitialised))
-        n_coords = self.model.n_coords
-        coords = out.params[:n_coords]
-        angles = dict(zip(self._coordinates, coords.tolist(), strict=True))
-        derived = derived_angles(angles)
-        events.extend(self._detect(self.detector.update(t, {**angles, **derived}, valid=not out.predicted_only)))
+        coords = out.params[: self.model.n_coords].tolist()
+        derived = self._derived(coords)
+        angles = dict(zip(self._coordinates, coords, strict=True))
+        angles.update(derived)
+        events.extend(self._detect(self.detector.update(t, angles, valid=not out.predicted_only)))
         events.extend(self.feedback.cues(t))
         held = out.predicted_only and self._last_pose is not None and t - self._last_pose[0] > PREDICTION_WINDOW_S
         if held:
             assert self._last_pose is not None
-            _, angles_deg, pelvis, lengths_m = self._last_pose
+            _, shown, derived_deg = self._last_pose
             quality.pose_held = True
         else:
-            shown = (coords[self._shown] * self._shown_scale).round(4).tolist()
-            angles_deg = dict(zip(self._rotation_names, shown[: self._n_rotations], strict=True))
-            angles_deg.update({name: round(math.degrees(v), 4) for name, v in derived.items()})
-            pelvis = dict(zip(self._translation_names, shown[self._n_rotations :], strict=True))
-            lengths_m = dict(zip(self.model.length_names, out.params[n_coords:].round(5).tolist(), strict=True))
+            scaled = out.params[self._shown] * self._shown_scale
+            scaled *= self._shown_decimals
+            np.rint(scaled, out=scaled)
+            scaled /= self._shown_decimals
+            shown = scaled.tolist()
+            derived_deg = [(name, round(math.degrees(v), 4)) for name, v in derived.items()]
             if not out.predicted_only:
-                self._last_pose = (t, angles_deg, pelvis, lengths_m)
+                self._last_pose = (t, shown, derived_deg)
+        # Built afresh for each result (a held pose too): a caller may keep or change a result's dicts.
+        n_rotations, n_coords = self._n_rotations, self._n_shown_coords
+        angles_deg = dict(zip(self._rotation_names, shown[:n_rotations], strict=True))
+        angles_deg.update(derived_deg)
         return self._result(
             t,
-            dict(angles_deg),
-            dict(pelvis),
-            dict(lengths_m),
+            angles_deg,
+            dict(zip(self._translation_names, shown[n_rotations:n_coords], strict=True)),
+            dict(zip(self.model.length_names, shown[n_coords:], strict=True)),
             list(out.active_constraints),
             quality,
             self.feedback.progress(t),
