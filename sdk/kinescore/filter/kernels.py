@@ -2,10 +2,11 @@
 
 Why compiled: one step's algebra is ~1.5 MFLOP on the 93-element state, and written with numpy it is
 ~50 small calls whose Python overhead (1–3 µs each) costs more than the arithmetic itself. Here each
-stage is one call. The matrix products go to BLAS (numba's np.dot); the Cholesky factor (dpotrf) and
-the triangular solve (dtrsm) go straight to scipy's LAPACK and BLAS, bound by symbol (no copy of S, no
-hand-written substitution); written out by hand are only the structured F P Fᵀ and the loops over the
-bounds (docs/filter.md, "Speed"). The numpy formulation they replace is the reference in the tests.
+stage is one call. The matrix products go to BLAS (numba's np.dot, or scipy's dgemm bound by symbol
+where it reads row blocks of P in place); written out by hand are the structured F P Fᵀ, the loops over
+the bounds, and the 45 × 45 Cholesky factor and forward substitution, which at this size are call and
+blocking overhead more than arithmetic in LAPACK's dpotrf and BLAS's dtrsm (docs/filter.md, "Speed").
+The numpy formulation they replace is the reference in the tests.
 
 Compiled once per machine and cached next to this file (numba's cache=True); the first CEKF of a
 fresh installation pays a few seconds of compilation. The kernels keep the GIL (no nogil): they last
@@ -43,53 +44,111 @@ def _blas(name: str, signature: Any, library: str = "cython_blas") -> Any:
     return types.ExternalFunction(symbol, signature)
 
 
-# dpotrf(uplo, n, a, lda, info): the Cholesky factor, in place on one triangle (column-major).
-_dpotrf = _blas("dpotrf", types.void(_CHAR, _I32, _F64, _I32, _I32), "cython_lapack")
-
-
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def cholesky_upper(s: np.ndarray) -> bool:
     """In place: the upper triangle of the symmetric `s` (n, n), C order, becomes Lᵀ, L the lower
     Cholesky factor (S = L Lᵀ); the lower triangle is left as it was. False if S is not positive
-    definite (LAPACK dpotrf).
+    definite (a pivot not > 0, NaN included).
 
-    Read column-major, C's upper triangle is the lower one (S is symmetric): dpotrf 'L' writes L
-    there. OpenBLAS's 'L' Cholesky with its transposed solve is ~1.2 µs faster at 45 × 45 than 'U'.
+    Row k of Lᵀ is S's row k less Σ_{i<k} Lᵀ[i, k] Lᵀ[i, k:], four rows i at a time, then scaled by its
+    pivot: every inner loop runs along contiguous rows (vectorised, FMA). At 45 × 45 this is ~3.5 µs
+    against LAPACK dpotrf's ~5.3, whose call and blocking cost more than its 15 k multiply-adds.
     """
-    lower = np.array([ord("L")], np.int8)
-    n, info = np.array([s.shape[0]], np.int32), np.zeros(1, np.int32)
-    _dpotrf(lower.ctypes, n.ctypes, s.ctypes, n.ctypes, info.ctypes)
-    return info[0] == 0
+    m = s.shape[0]
+    for k in range(m):
+        row = s[k, k:]
+        n = m - k
+        i = 0
+        while i + 4 <= k:
+            f0, f1, f2, f3 = s[i, k], s[i + 1, k], s[i + 2, k], s[i + 3, k]
+            r0, r1, r2, r3 = s[i, k:], s[i + 1, k:], s[i + 2, k:], s[i + 3, k:]
+            for j in range(n):
+                row[j] -= f0 * r0[j] + f1 * r1[j] + f2 * r2[j] + f3 * r3[j]
+            i += 4
+        while i < k:
+            f, r = s[i, k], s[i, k:]
+            for j in range(n):
+                row[j] -= f * r[j]
+            i += 1
+        pivot = row[0]
+        if not pivot > 0.0:
+            return False
+        pivot = np.sqrt(pivot)
+        scale = 1.0 / pivot
+        for j in range(n):
+            row[j] *= scale
+        row[0] = pivot
+    return True
 
 
-# dtrsm(side, uplo, transa, diag, m, n, alpha, a, lda, b, ldb): B ← α B A⁻¹ with side R (column-major).
-_dtrsm = _blas("dtrsm", types.void(_CHAR, _CHAR, _CHAR, _CHAR, _I32, _I32, _F64, _F64, _I32, _F64, _I32))
+@njit(cache=True, fastmath={"contract"})
+def solve_lower(chol: np.ndarray, b: np.ndarray) -> None:
+    """In place: B ← L⁻¹ B, Lᵀ = the upper triangle of `chol` (m, m) (`cholesky_upper`), B (m, n);
+    both C order.
+
+    Forward substitution by rows: B[i] ← (B[i] − Σ_{k<i} L[i, k] B[k]) / L[i, i], L[i, k] = chol[k, i],
+    four rows k at a time along B's contiguous rows. At 45 × 40 ~4 µs against BLAS dtrsm's ~5.5.
+    """
+    m, n = b.shape
+    for i in range(m):
+        row = b[i]
+        k = 0
+        while k + 4 <= i:
+            f0, f1, f2, f3 = chol[k, i], chol[k + 1, i], chol[k + 2, i], chol[k + 3, i]
+            b0, b1, b2, b3 = b[k], b[k + 1], b[k + 2], b[k + 3]
+            for j in range(n):
+                row[j] -= f0 * b0[j] + f1 * b1[j] + f2 * b2[j] + f3 * b3[j]
+            k += 4
+        while k < i:
+            f, r = chol[k, i], b[k]
+            for j in range(n):
+                row[j] -= f * r[j]
+            k += 1
+        scale = 1.0 / chol[i, i]
+        for j in range(n):
+            row[j] *= scale
+
+
+# dgemm(transa, transb, m, n, k, alpha, a, lda, b, ldb, beta, c, ldc): C ← α op(A) op(B) + β C (column-major).
+_dgemm = _blas("dgemm", types.void(_CHAR, _CHAR, _I32, _I32, _I32, _F64, _F64, _I32, _F64, _I32, _F64, _F64, _I32))
 
 
 @njit(cache=True)
-def solve_lower(chol: np.ndarray, b: np.ndarray) -> None:
-    """In place: B ← L⁻¹ B, Lᵀ = the upper triangle of `chol` (m, m) (`cholesky_upper`), B (m, n);
-    both C order (BLAS dtrsm).
+def multiply_rows(
+    rows: int,
+    columns: int,
+    inner: int,
+    a: np.ndarray,
+    a_stride: int,
+    b: np.ndarray,
+    b_stride: int,
+    beta: float,
+    c: np.ndarray,
+) -> None:
+    """C ← A B + β C in C order on blocks given by their first element and row stride (BLAS dgemm):
+    A (rows, inner) from `a` (1-D, a view starting at A[0, 0]) with rows `a_stride` apart, B (inner,
+    columns) likewise, C (rows, columns) written into `c` with rows `columns` apart. Row blocks of a
+    matrix are read in place, without a gathered copy.
 
-    Read column-major, B is Bᵀ and the factor is L (lower): the same solve is X Lᵀ = Bᵀ, side R, lower,
-    transposed.
+    Read column-major, C-order arrays are their transposes: Cᵀ = Bᵀ Aᵀ, both untransposed ("nn").
     """
-    m, n = b.shape
-    right, lower = np.array([ord("R")], np.int8), np.array([ord("L")], np.int8)
-    transposed, plain = np.array([ord("T")], np.int8), np.array([ord("N")], np.int8)
-    rows, columns, one = np.array([n], np.int32), np.array([m], np.int32), np.ones(1)
-    _dtrsm(
-        right.ctypes,
-        lower.ctypes,
-        transposed.ctypes,
+    plain = np.full(1, ord("N"), np.int8)
+    sizes = np.array([columns, rows, inner, b_stride, a_stride, columns], np.int32)
+    scalars = np.array([1.0, beta])
+    _dgemm(
         plain.ctypes,
-        rows.ctypes,
-        columns.ctypes,
-        one.ctypes,
-        chol.ctypes,
-        columns.ctypes,
+        plain.ctypes,
+        sizes[0:].ctypes,
+        sizes[1:].ctypes,
+        sizes[2:].ctypes,
+        scalars[0:].ctypes,
         b.ctypes,
-        rows.ctypes,
+        sizes[3:].ctypes,
+        a.ctypes,
+        sizes[4:].ctypes,
+        scalars[1:].ctypes,
+        c.ctypes,
+        sizes[5:].ctypes,
     )
 
 
@@ -319,22 +378,21 @@ def update(
                 rows[m] = 3 * c + axis
                 local[3 * c + axis] = m
                 m += 1
+    # Copies by explicit loops: a numba slice assignment per row costs ~40 ns more than its elements.
     jac = np.empty((m, n_obs))
     rhs_v = np.empty(m)
     for r in range(m):
-        jac[r, :] = jacobian[rows[r], :]
-        rhs_v[r] = centres[rows[r] // 3, rows[r] % 3] - predicted[rows[r] // 3, rows[r] % 3]
-    p_obs = np.empty((n_obs, size))  # P⁻[observed, :] (= P⁻[:, observed]ᵀ, P symmetric)
-    for a in range(n_obs):
-        p_obs[a, :] = p[observed[a], :]
-    p_oo = np.empty((n_obs, n_obs))
-    for a in range(n_obs):
         for b in range(n_obs):
-            p_oo[a, b] = p_obs[a, observed[b]]
+            jac[r, b] = jacobian[rows[r], b]
+        rhs_v[r] = centres[rows[r] // 3, rows[r] % 3] - predicted[rows[r] // 3, rows[r] % 3]
+    p_oo = np.empty((n_obs, n_obs))
+    for i in range(n_obs):
+        for k in range(n_obs):
+            p_oo[i, k] = p[observed[i], observed[k]]
     jac_t = np.empty((n_obs, m))  # Jᵀ as its own C-order array: OpenBLAS's small "nn" GEMM beats "nt"
     for r in range(m):
-        for a in range(n_obs):
-            jac_t[a, r] = jac[r, a]
+        for k in range(n_obs):
+            jac_t[k, r] = jac[r, k]
     s = np.dot(np.dot(jac, p_oo), jac_t)
     for r in range(m):
         s[r, r] += variances[rows[r]]
@@ -362,13 +420,31 @@ def update(
                 s[r, r] += inflate * variances[rows[r]]
     if not cholesky_upper(s):
         return UPDATE_NOT_POSITIVE_DEFINITE, x.copy(), 0.0, worst_joint, worst_offset
-    # W = L⁻¹ J and w = L⁻¹ v (forward substitutions: BLAS for W, by hand for the vector; L[i, k] = s[k, i]).
-    solve_lower(s, jac)
-    for i in range(m):
-        for k in range(i):
-            rhs_v[i] -= s[k, i] * rhs_v[k]
-        rhs_v[i] *= 1.0 / s[i, i]
-    a = np.dot(jac, p_obs)  # (m, size)
+    # W = L⁻¹ J and w = L⁻¹ v in one forward substitution: v is the last column of [J v].
+    jac_v = np.empty((m, n_obs + 1))
+    for r in range(m):
+        for b in range(n_obs):
+            jac_v[r, b] = jac[r, b]
+        jac_v[r, n_obs] = rhs_v[r]
+    solve_lower(s, jac_v)
+    for r in range(m):
+        for b in range(n_obs):
+            jac[r, b] = jac_v[r, b]
+        rhs_v[r] = jac_v[r, n_obs]
+    # A = W P⁻[observed, :] (m, size): one GEMM per run of consecutive observed indices (θ, then L), on
+    # P's rows in place (no gathered copy of P⁻[observed, :]; measured 1.4 µs faster than gather + GEMM).
+    a = np.empty((m, size)) if n_obs else np.zeros((m, size))
+    flat_p, flat_w, flat_a = p.reshape(-1), jac.reshape(-1), a.reshape(-1)
+    first = 0
+    while first < n_obs:
+        last = first + 1
+        while last < n_obs and observed[last] == observed[last - 1] + 1:
+            last += 1
+        beta = 0.0 if first == 0 else 1.0
+        multiply_rows(
+            m, size, last - first, flat_w[first:], n_obs, flat_p[observed[first] * size :], size, beta, flat_a
+        )
+        first = last
     nis_sum = np.dot(rhs_v, rhs_v)
     x_new = x + np.dot(rhs_v, a)
     # AᵀA by GEMM into a temporary, then subtracted from P in place. At this size OpenBLAS's β = 0 GEMM
