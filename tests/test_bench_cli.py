@@ -43,6 +43,10 @@ def test_bench_speed_with_sessions_reports_a_workers_work_per_frame(capsys: pyte
     assert all(worker[part] > 0 for part in parts)
     assert sum(worker[part] for part in parts) == pytest.approx(worker["cpu_us_per_frame"], abs=0.3)  # rounding
     assert worker["filter_step_one_session_us"] > 0
+    # The rest of the Session by part, from a second pass over the same sessions (its own frames).
+    rest_parts = worker["session_rest_parts_us"]
+    assert set(rest_parts) == {"model_measurement", "detector", "feedback", "result"}
+    assert all(value > 0 for value in rest_parts.values())
     assert worker["frame_max_us"] >= worker["frame_p99_us"] > 0  # the tail of one frame's whole work
     assert 0 <= worker["frames_over_1ms"] <= 2 * 200 and worker["reinitialisations"] >= 0
 

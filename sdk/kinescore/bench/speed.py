@@ -15,6 +15,11 @@ decoding, the filter step, the rest of the Session and encoding; and the filter 
 profile on one session alone, for comparison (N sessions' covariances do not fit in a core's cache).
 Also the tail of one frame's whole work (p99, max, and how many frames took over 1 ms: a repetition's
 report, a filter's restart from a fit), the time every other session on that thread waits behind it.
+Then a second pass over the same sessions (WORKER_PARTS_FRAMES more frames each, timed apart so that its
+clock calls do not weigh on the figures above) splits the rest of the Session into the camera-to-model
+measurement, the repetition detector, the feedback (cues and progress) and the rest: building the
+frame's result (its angles, pelvis and lengths, quality, events), with the instruments' own cost (~0.4 µs
+a timed call outside what it times) taken off. They add up to that pass's rest, close to the first's.
 """
 
 from __future__ import annotations
@@ -27,7 +32,6 @@ import numpy as np
 
 from kinescore import messages
 from kinescore.filter.cekf import ConstrainedEKF
-from kinescore.filter.records import FilterOutput
 from kinescore.model import DEFAULT_VARIANT, BodyModel
 from kinescore.sensors import TrackingState, recording_measurement
 from kinescore.session import Session
@@ -37,6 +41,7 @@ from kinescore.transport.sensor import scripted_frames
 WORKER_EXERCISE = "deep_squat"
 WORKER_WARM_FRAMES = 40  # each session's first frames, not timed: its filter starts (a one-frame fit)
 WORKER_STAGGER = 37  # frames between two sessions' starting points in the script (as bench latency's sensors)
+WORKER_PARTS_FRAMES = 100  # frames of each session in the pass that splits the rest of the Session into parts
 
 
 def _median_us(samples: list[float]) -> float:
@@ -116,24 +121,90 @@ def bench_speed(n_frames: int = 3000, variant: str = DEFAULT_VARIANT, seed: int 
     }
 
 
-class _TimedStep:
-    """A filter's `step` that adds its CPU time to a total (a bench's instrument, put on the instance)."""
+class _Timed:
+    """A call that adds its CPU time to a total (a bench's instrument, put on an instance or a module)."""
 
-    def __init__(self, step: Any) -> None:
-        self.step, self.cpu_s = step, 0.0
+    def __init__(self, call: Any) -> None:
+        self.call, self.cpu_s, self.count = call, 0.0, 0
 
-    def __call__(self, *args: Any) -> FilterOutput | None:
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
         start = time.thread_time()
-        out = self.step(*args)
+        out = self.call(*args, **kwargs)
         self.cpu_s += time.thread_time() - start
+        self.count += 1
         return out
+
+
+def _instrument_cost_s(calls: int = 2000) -> float:
+    """CPU time one `_Timed` call adds outside the time it measures (its clock calls, its bookkeeping): what
+    the parts pass takes off the rest it splits, so that the instruments' own cost is nobody's part."""
+
+    def nothing() -> None:
+        return None
+
+    timed, clock = _Timed(nothing), time.thread_time
+    start = clock()
+    for _ in range(calls):
+        timed()
+    wrapped = clock() - start
+    start = clock()
+    for _ in range(calls):
+        nothing()
+    bare = clock() - start
+    return max(0.0, (wrapped - timed.cpu_s - bare) / calls)
+
+
+def _timed_step(session: Session) -> _Timed:
+    """The session's filter step, timed (the filter's `step` replaced on the instance)."""
+    timed = _Timed(session.filter.step)
+    setattr(session.filter, "step", timed)  # noqa: B010 (an instrument on the instance, not the class)
+    return timed
+
+
+def _session_rest_parts(
+    sessions: list[Session], payloads: list[bytes], starts: list[int], first: int, steps: list[_Timed]
+) -> dict[str, float]:
+    """CPU µs per frame of the rest of the Session (push minus the filter step) by part, over
+    WORKER_PARTS_FRAMES more frames of each session from sample `first` on (the module's doc)."""
+    import kinescore.session.session as session_module
+
+    measurement = _Timed(session_module.model_measurement)
+    detectors = [_Timed(session.detector.update) for session in sessions]
+    feedbacks = [(_Timed(session.feedback.cues), _Timed(session.feedback.progress)) for session in sessions]
+    for session, detector, (cues, progress) in zip(sessions, detectors, feedbacks, strict=True):
+        setattr(session.detector, "update", detector)  # noqa: B010 (instruments on the instances)
+        setattr(session.feedback, "cues", cues)  # noqa: B010
+        setattr(session.feedback, "progress", progress)  # noqa: B010
+    step_before = sum(timed.cpu_s for timed in steps)
+    push_s, clock = 0.0, time.thread_time
+    session_module.model_measurement = measurement  # type: ignore[assignment]
+    try:
+        for k in range(first, first + WORKER_PARTS_FRAMES):
+            for session, start in zip(sessions, starts, strict=True):
+                frame = messages.decode_sensor_frame(payloads[start + k], source="bench")
+                c0 = clock()
+                session.push(frame)
+                push_s += clock() - c0
+    finally:
+        session_module.model_measurement = measurement.call
+    count = len(sessions) * WORKER_PARTS_FRAMES
+    calls = measurement, *detectors, *(timed for pair in feedbacks for timed in pair)
+    instruments_s = _instrument_cost_s() * sum(timed.count for timed in calls)
+    rest_s = push_s - (sum(timed.cpu_s for timed in steps) - step_before) - instruments_s
+    parts = {
+        "model_measurement": measurement.cpu_s,
+        "detector": sum(timed.cpu_s for timed in detectors),
+        "feedback": sum(cues.cpu_s + progress.cpu_s for cues, progress in feedbacks),
+    }
+    parts["result"] = rest_s - sum(parts.values())
+    return {name: round(cpu_s / count * 1e6, 1) for name, cpu_s in parts.items()}
 
 
 def bench_worker(n_sessions: int, n_frames: int = 200, exercise: str = WORKER_EXERCISE) -> dict[str, Any]:
     """CPU µs per frame of a worker's work on `n_sessions` sessions stepped in turn, `n_frames` each (the module's doc)."""
     from threadpoolctl import threadpool_limits
 
-    needed = WORKER_STAGGER * n_sessions % 600 + WORKER_WARM_FRAMES + n_frames + 600
+    needed = WORKER_STAGGER * n_sessions % 600 + WORKER_WARM_FRAMES + n_frames + WORKER_PARTS_FRAMES + 600
     payloads = [messages.encode_sensor_frame(f) for f in scripted_frames(exercise, reps=10, seed=0, min_frames=needed)]
     starts = [WORKER_STAGGER * j % 600 for j in range(n_sessions)]
     parts = {"decode": 0.0, "session": 0.0, "encode": 0.0}
@@ -144,11 +215,7 @@ def bench_worker(n_sessions: int, n_frames: int = 200, exercise: str = WORKER_EX
         for session, start in zip(sessions, starts, strict=True):
             for payload in payloads[start : start + WORKER_WARM_FRAMES]:
                 session.push(messages.decode_sensor_frame(payload))
-        steps = []
-        for session in sessions:
-            timed = _TimedStep(session.filter.step)
-            setattr(session.filter, "step", timed)  # noqa: B010 (an instrument on the instance, not the class)
-            steps.append(timed)
+        steps = [_timed_step(session) for session in sessions]
         for k in range(WORKER_WARM_FRAMES, WORKER_WARM_FRAMES + n_frames):
             for session, start in zip(sessions, starts, strict=True):
                 c0 = clock()
@@ -163,15 +230,15 @@ def bench_worker(n_sessions: int, n_frames: int = 200, exercise: str = WORKER_EX
                 parts["session"] += c2 - c1
                 parts["encode"] += c3 - c2
                 whole.append(c3 - c0)
+        step_s = sum(timed.cpu_s for timed in steps)
+        rest_parts = _session_rest_parts(sessions, payloads, starts, WORKER_WARM_FRAMES + n_frames, steps)
         alone = Session(exercise, overrides={"reps": 10_000})
         for payload in payloads[:WORKER_WARM_FRAMES]:
             alone.push(messages.decode_sensor_frame(payload))
-        alone_step = _TimedStep(alone.filter.step)
-        setattr(alone.filter, "step", alone_step)  # noqa: B010
+        alone_step = _timed_step(alone)
         for payload in payloads[WORKER_WARM_FRAMES : WORKER_WARM_FRAMES + n_frames]:
             alone.push(messages.decode_sensor_frame(payload))
     count = n_sessions * n_frames
-    step_s = sum(timed.cpu_s for timed in steps)
     per_frame = {name: round(cpu_s / count * 1e6, 1) for name, cpu_s in parts.items()}
     return {
         "sessions": n_sessions,
@@ -181,6 +248,7 @@ def bench_worker(n_sessions: int, n_frames: int = 200, exercise: str = WORKER_EX
         "decode_us": per_frame["decode"],
         "filter_step_us": round(step_s / count * 1e6, 1),
         "session_rest_us": round((parts["session"] - step_s) / count * 1e6, 1),
+        "session_rest_parts_us": rest_parts,
         "encode_us": per_frame["encode"],
         "filter_step_one_session_us": round(alone_step.cpu_s / n_frames * 1e6, 1),
         "frame_p99_us": round(float(np.percentile(whole, 99)) * 1e6, 1),
