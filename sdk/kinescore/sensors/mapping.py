@@ -68,10 +68,11 @@ def model_to_camera(points_model: np.ndarray) -> np.ndarray:
 
 # The compiled gather (sensors/mapping_kernel.py), loaded at the first measurement: importing numba
 # here would load it, and scipy with it, for every `kinescore ... --help` (tests/test_cli.py).
-_kernel: Callable[..., tuple[np.ndarray, np.ndarray]] | None = None
+_kernel: Callable[..., None] | None = None
+_NOT_TRACKED = int(TrackingState.NOT_TRACKED)
 
 
-def _load_kernel() -> Callable[..., tuple[np.ndarray, np.ndarray]]:
+def _load_kernel() -> Callable[..., None]:
     global _kernel
     from kinescore.sensors.mapping_kernel import centres_and_states
 
@@ -88,14 +89,18 @@ def model_measurement(positions_camera: np.ndarray, tracking: np.ndarray) -> tup
     positions = np.ascontiguousarray(positions_camera, dtype=float)
     codes = np.ascontiguousarray(tracking, dtype=np.int8)
     lead, n_joints = positions.shape[:-2], positions.shape[-2]
-    centres, states = (_kernel or _load_kernel())(
+    centres = np.empty((*lead, N_JOINT_CENTRES, 3))
+    states = np.empty((*lead, N_JOINT_CENTRES), dtype=np.int8)
+    (_kernel or _load_kernel())(
         positions.reshape(-1, n_joints, 3),
         codes.reshape(-1, n_joints),
         KINECT_OF_CENTRE,
         CAMERA_TO_MODEL,
-        int(TrackingState.NOT_TRACKED),
+        _NOT_TRACKED,
+        centres.reshape(-1, N_JOINT_CENTRES, 3),
+        states.reshape(-1, N_JOINT_CENTRES),
     )
-    return centres.reshape(*lead, N_JOINT_CENTRES, 3), states.reshape(*lead, N_JOINT_CENTRES)
+    return centres, states
 
 
 def recording_measurement(frames: Sequence[Frame]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
