@@ -114,30 +114,35 @@ _dgemm = _blas("dgemm", types.void(_CHAR, _CHAR, _I32, _I32, _I32, _F64, _F64, _
 
 
 @njit(cache=True)
-def multiply_rows(
+def multiply(
     rows: int,
     columns: int,
     inner: int,
+    alpha: float,
     a: np.ndarray,
     a_stride: int,
+    a_transposed: bool,
     b: np.ndarray,
     b_stride: int,
+    b_transposed: bool,
     beta: float,
     c: np.ndarray,
+    c_stride: int,
 ) -> None:
-    """C ← A B + β C in C order on blocks given by their first element and row stride (BLAS dgemm):
-    A (rows, inner) from `a` (1-D, a view starting at A[0, 0]) with rows `a_stride` apart, B (inner,
-    columns) likewise, C (rows, columns) written into `c` with rows `columns` apart. Row blocks of a
-    matrix are read in place, without a gathered copy.
+    """C ← α op(A) op(B) + β C in C order (BLAS dgemm) on blocks given by their first element and row
+    stride, so that blocks of a matrix are read and written in place: op(A) (rows, inner) is A, or Aᵀ
+    with `a_transposed`, A stored from `a` (a 1-D view starting at its first element) with rows
+    `a_stride` apart; B likewise (op(B): inner × columns); C (rows, columns) in `c`, rows `c_stride` apart.
 
-    Read column-major, C-order arrays are their transposes: Cᵀ = Bᵀ Aᵀ, both untransposed ("nn").
+    Read column-major, a C-order block is its transpose: Cᵀ = op(B)ᵀ op(A)ᵀ, a stored block transposed
+    exactly when its op is not.
     """
-    plain = np.full(1, ord("N"), np.int8)
-    sizes = np.array([columns, rows, inner, b_stride, a_stride, columns], np.int32)
-    scalars = np.array([1.0, beta])
+    flags = np.array([ord("T") if b_transposed else ord("N"), ord("T") if a_transposed else ord("N")], np.int8)
+    sizes = np.array([columns, rows, inner, b_stride, a_stride, c_stride], np.int32)
+    scalars = np.array([alpha, beta])
     _dgemm(
-        plain.ctypes,
-        plain.ctypes,
+        flags[0:].ctypes,
+        flags[1:].ctypes,
         sizes[0:].ctypes,
         sizes[1:].ctypes,
         sizes[2:].ctypes,
@@ -334,6 +339,37 @@ def clamp(
     return k
 
 
+# Where P − AᵀA's upper block triangle is cut into row blocks (fractions of the state's size): the three
+# GEMMs do 67 % of the full product's multiply-adds. Measured at n = 93, m = 45 (docs/filter.md, "Speed"):
+# 11.6 µs with the mirroring against 13.9 for the full GEMM and subtraction, 11.9 with two blocks.
+_GRAM_CUTS = (0.43, 0.75)
+
+
+@njit(cache=True)
+def subtract_gram_upper(p: np.ndarray, a: np.ndarray) -> None:
+    """In place: P ← P − AᵀA for A (m, n), P (n, n) symmetric, AᵀA as a symmetric rank-m update.
+
+    The upper block triangle by GEMMs straight into P (α = −1, β = 1), one row block at a time from its
+    diagonal to the last column, then each block's part right of its diagonal block mirrored below it.
+    The diagonal blocks are exactly symmetric as computed (GEMM sums (i, j) and (j, i) alike), the rest
+    by the mirror: P stays exactly symmetric (tests hold it). OpenBLAS's dsyrk is slower here than the
+    full GEMM (docs/filter.md, "Speed").
+    """
+    m, n = a.shape
+    flat_a, flat_p = a.reshape(-1), p.reshape(-1)
+    cuts = np.array([0, int(_GRAM_CUTS[0] * n), int(_GRAM_CUTS[1] * n), n])
+    for block in range(3):
+        first, end = cuts[block], cuts[block + 1]
+        if end > first:  # C[first:end, first:] = A[:, first:end]ᵀ A[:, first:], subtracted in place
+            view_a, view_p = flat_a[first:], flat_p[first * n + first :]
+            multiply(end - first, n - first, m, -1.0, view_a, n, True, view_a, n, False, 1.0, view_p, n)
+    for block in range(3):
+        first, end = cuts[block], cuts[block + 1]
+        for i in range(first, end):
+            for j in range(end, n):
+                p[j, i] = p[i, j]
+
+
 @njit(cache=True)
 def update(
     x: np.ndarray,
@@ -441,21 +477,14 @@ def update(
         while last < n_obs and observed[last] == observed[last - 1] + 1:
             last += 1
         beta = 0.0 if first == 0 else 1.0
-        multiply_rows(
-            m, size, last - first, flat_w[first:], n_obs, flat_p[observed[first] * size :], size, beta, flat_a
+        start = observed[first] * size
+        multiply(
+            m, size, last - first, 1.0, flat_w[first:], n_obs, False, flat_p[start:], size, False, beta, flat_a, size
         )
         first = last
     nis_sum = np.dot(rhs_v, rhs_v)
     x_new = x + np.dot(rhs_v, a)
-    # AᵀA by GEMM into a temporary, then subtracted from P in place. At this size OpenBLAS's β = 0 GEMM
-    # (its small-matrix kernel) is faster than a fused β = 1 GEMM and than the symmetric rank-k dsyrk
-    # with the mirroring of its triangle (docs/filter.md, "Speed"). The temporary is the same freed block
-    # of the allocator every call, so it stays in cache; a filter's own second (n, n) buffer would not,
-    # with a worker's many sessions each bringing P in from memory.
-    ata = np.dot(a.T, a)
-    for i in range(size):  # exactly symmetric: GEMM sums AᵀA's (i, j) and (j, i) alike (tests hold it)
-        for j in range(size):
-            p[i, j] -= ata[i, j]
+    subtract_gram_upper(p, a)
     if not np.isfinite(nis_sum + x_new.sum()):
         return UPDATE_NOT_FINITE, x_new, nis_sum, worst_joint, worst_offset
     return UPDATE_OK, x_new, nis_sum, worst_joint, worst_offset
