@@ -443,7 +443,7 @@ class ConstrainedEKF:
         cols, p, measurement, tuning, bounds = self.param_columns, self.P, self._measurement, self.tuning, self.bounds
         kin = self.kin.kinematics(self.x[cols])
         clamp_posterior = self.constrained and self._euclidean and self._clamp_with_update
-        status, x_new, nis_sum, self._worst_joint, self._worst_offset, k = kernels.update_clamped(
+        status, nis_sum, self._worst_joint, self._worst_offset, k = kernels.update_clamped(
             self.x,
             p,
             cols,
@@ -472,6 +472,7 @@ class ConstrainedEKF:
         # A non-finite A or v shows in X̃ and in vᵀS⁻¹v; P itself is checked periodically below.
         if status == kernels.UPDATE_NOT_FINITE:
             raise LinAlgError("non-finite update")
+        x_new = self.x  # X̃: the kernel wrote it over the prior (clamped already with clamp_posterior)
         if self._knees is not None:
             self._knees.update(x_new, p)  # the Kinect's knee bend, before the bounds
         if self._elbows is not None:

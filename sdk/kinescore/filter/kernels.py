@@ -644,11 +644,14 @@ def update_clamped(
     delta: np.ndarray,
     below: np.ndarray,
     clamp_posterior: bool,
-) -> tuple[int, np.ndarray, float, float, float, int]:
+) -> tuple[int, float, float, float, int]:
     """One step's measurement update in one call: R's diagonal into `variances`
     (`measurement_variances`), `update`, and with `clamp_posterior` the posterior's `clamp` and the
     restricted-gain term (`add_restricted_gain_term`), as the filter does them one by one when a prior
-    runs between the update and the clamp. Returns `update`'s results and how many components moved."""
+    runs between the update and the clamp. X̃ (clamped, with `clamp_posterior`) is written over `x` when
+    the status is UPDATE_OK; otherwise `x` is left as it was. Returns `update`'s status, vᵀS⁻¹v and
+    worst joint, and how many components moved: scalars only, because every array a compiled function
+    returns to Python costs its boxing (~1 µs), more than the copy into `x`."""
     measurement_variances(variance, inferred, contact, inferred_factor, contact_variance, variances)
     status, x_new, nis_sum, worst_joint, worst_offset = update(
         x,
@@ -665,8 +668,11 @@ def update_clamped(
         monitored,
     )
     k = 0
-    if clamp_posterior and status == UPDATE_OK:
-        k = clamp(x_new, lower, upper, n_coords, moved, delta, below)
-        if k and nis_sum > 0.0:
-            add_restricted_gain_term(p, moved, delta, k, nis_sum)
-    return status, x_new, nis_sum, worst_joint, worst_offset, k
+    if status == UPDATE_OK:
+        if clamp_posterior:
+            k = clamp(x_new, lower, upper, n_coords, moved, delta, below)
+            if k and nis_sum > 0.0:
+                add_restricted_gain_term(p, moved, delta, k, nis_sum)
+        for i in range(x.size):
+            x[i] = x_new[i]
+    return status, nis_sum, worst_joint, worst_offset, k
