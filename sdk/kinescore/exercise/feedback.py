@@ -63,6 +63,7 @@ class Feedback:
         self._peaks: deque[tuple[float, float]] = deque()  # (t, peak) of the repetition in progress
         self._hold_peak: float | None = None  # the peak a hold began at: it lasts until a band beyond it
         self._leaving = False  # at rest as the detector sees it, but clearly on the way out
+        self._target = (math.nan, math.nan)  # the last target shown, and as Progress shows it (rounded)
         # Per compensation, made once (they are read every frame of a repetition): its cue's code and text.
         self._compensation_cues = [
             (compensation, f"compensation.{compensation.name}", cue_text(compensation))
@@ -72,7 +73,10 @@ class Feedback:
     def _primary(self) -> SideDetector:
         """The side that is moving (sides in turn), else the first."""
         sides = self.detector.sides
-        return next((d for d in sides if d.rep is not None), sides[0])
+        for side in sides:  # (a loop, not next() of a generator: every frame)
+            if side.rep is not None:
+                return side
+        return sides[0]
 
     def progress(self, t: float) -> Progress | None:
         side = self._primary()
@@ -114,15 +118,17 @@ class Feedback:
             else:
                 phase, self._hold_peak = "moving_out", None
         index = rep.index if rep is not None and rep.announced else self.detector.last_index + 1
+        if target != self._target[0]:  # (round() with digits costs ~0.5 µs: a side's target is rounded once)
+            self._target = (target, round(target, 2))
         return trusted(  # every frame: without validation (kinescore.trusted), every field in Progress's order
             Progress,
             {
                 "side": side.side,
                 "phase": phase,
-                "fraction": round(fraction, 3),
+                "fraction": fraction if fraction == 0.0 or fraction == 1.0 else round(fraction, 3),  # (at rest: 0)
                 "rep": index,
                 "signal_deg": round(side.orientation * s, 2),
-                "target_deg": round(target, 2),
+                "target_deg": self._target[1],
             },
         )
 
