@@ -134,7 +134,8 @@ class LegPriors:
             self._monitored_anchored,
             self._centres,
         )
-        self.standing_since = None if np.isnan(flags[STANDING_SINCE]) else float(flags[STANDING_SINCE])
+        since = float(flags[STANDING_SINCE])  # (NaN: not standing; a float's test, not numpy's ufunc on a scalar)
+        self.standing_since = None if since != since else since
         self.lengths_settled = bool(flags[SETTLED])
         if not anchored:
             self.monitored = self.monitored_all
