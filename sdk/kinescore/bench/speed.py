@@ -177,7 +177,7 @@ def _session_rest_parts(
         setattr(session.feedback, "progress", progress)  # noqa: B010
     step_before = sum(timed.cpu_s for timed in steps)
     push_s, clock = 0.0, time.thread_time
-    session_module.model_measurement = measurement  # type: ignore[assignment]
+    setattr(session_module, "model_measurement", measurement)  # noqa: B010 (an instrument in the module)
     try:
         for k in range(first, first + WORKER_PARTS_FRAMES):
             for session, start in zip(sessions, starts, strict=True):
@@ -186,7 +186,7 @@ def _session_rest_parts(
                 session.push(frame)
                 push_s += clock() - c0
     finally:
-        session_module.model_measurement = measurement.call
+        setattr(session_module, "model_measurement", measurement.call)  # noqa: B010
     count = len(sessions) * WORKER_PARTS_FRAMES
     calls = measurement, *detectors, *(timed for pair in feedbacks for timed in pair)
     instruments_s = _instrument_cost_s() * sum(timed.count for timed in calls)

@@ -25,7 +25,7 @@ import json
 import math
 from itertools import chain
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -192,16 +192,17 @@ def _tracking_codes(names: list[str], index: list[int], joints: dict, tracking_o
     numpy's item assignment costs more than Python's.)"""
     if list(tracking_obj) == names:  # a state for every joint given, in the same order (what sensors send)
         try:
-            given = list(map(_TRACKING_CODES.get, tracking_obj.values()))
+            looked_up = list(map(_TRACKING_CODES.get, tracking_obj.values()))
         except TypeError:  # a state that is a list or an object
             return None
-        if None in given:
+        if None in looked_up:
             return None
+        given = cast(list[int], looked_up)
         if index is _IN_KINECT_ORDER:
             return given
         codes = [_NOT_TRACKED] * N_KINECT_JOINTS
-        for i, code in zip(index, given, strict=True):
-            codes[i] = code
+        for i, given_code in zip(index, given, strict=True):
+            codes[i] = given_code
         return codes
     codes = [_NOT_TRACKED] * N_KINECT_JOINTS
     for i in index:
