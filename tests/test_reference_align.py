@@ -8,12 +8,23 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from kinescore.reference.align import AlignmentError, align_repetitions, resample, time_normalise
+from kinescore.reference.align import (
+    AlignmentError,
+    align_repetitions,
+    duration_ratio,
+    resample,
+    scale_window,
+    time_normalise,
+)
+from kinescore.reference.angles import vicon_reference_centres
 from kinescore.reference.joint_centres import vicon_joint_centres_model
-from kinescore.reference.pairs import load_pair
+from kinescore.reference.pairs import kinect_joint_centres_model, load_pair
+from kinescore.sensors.mapping import MODEL_JOINT_CENTRES
+from kinescore.tuning.datasets import KINECT_TIME_SCALES, align_kinect_to_vicon
 
 ROOT = Path(__file__).parent / "data" / "uiprmd"
 VICON = ROOT / "Segmented Movements" / "Vicon" / "Positions"
+KINECT = ROOT / "Segmented Movements" / "Kinect" / "Positions"
 
 
 @pytest.mark.parametrize(("trial_id", "start_s"), [("m01_s01_e01", 0.37), ("m07_s01_e01", 0.52)])
@@ -56,3 +67,32 @@ def test_bad_shapes_are_refused() -> None:
         align_repetitions(np.zeros((10, 15)), np.zeros((10, 15, 3)))
     with pytest.raises(AlignmentError, match="need at least 4"):
         align_repetitions(np.zeros((2, 15, 3)), np.zeros((10, 15, 3)))
+
+
+def test_kinect_time_scale_is_bounded_by_the_files_durations() -> None:
+    # m08_s01_e05 (shoulder extension, side-on): 1.70 s of Kinect at 30 Hz, 1.98 s of Vicon (ratio 1.165).
+    kinect, kinect_rate = kinect_joint_centres_model(KINECT / "m08_s01_e05_positions.txt.gz")
+    vicon, vicon_rate = vicon_reference_centres(str(VICON / "m08_s01_e05_positions.txt.gz"))
+    ratio = duration_ratio(kinect.shape[0], kinect_rate, vicon.shape[0], vicon_rate)
+    assert ratio == pytest.approx(1.165, abs=0.01)
+    # Unbounded, the correlation climbs as the stretched Kinect overlaps less of itself (measured: 2.5).
+    unbounded = align_repetitions(kinect, vicon, kinect_rate, vicon_rate, time_scales=KINECT_TIME_SCALES)
+    assert unbounded.kinect_time_scale > 2.0
+    aligned = align_kinect_to_vicon(kinect, vicon, kinect_rate, vicon_rate)
+    assert aligned.kinect_time_scale == pytest.approx(ratio, abs=0.02)
+    # The whole Kinect file overlaps the Vicon one, and the right wrist peaks at the same time in both.
+    kinect_s = aligned.kinect_time_scale * (kinect.shape[0] - 1) / kinect_rate
+    assert aligned.kinect.shape[0] / aligned.rate_hz > 0.9 * kinect_s
+    wrist = MODEL_JOINT_CENTRES.index("WristRight")
+    peak_kinect = np.argmax(aligned.kinect[:, wrist, 1])
+    peak_vicon = np.argmax(aligned.vicon[:, wrist, 1])
+    assert abs(int(peak_kinect) - int(peak_vicon)) / aligned.rate_hz < 0.1
+
+
+def test_scale_window_stays_inside_the_limits() -> None:
+    assert scale_window(1.2, 0.4, (1.0, 2.5)) == pytest.approx((1.0, 1.68))
+    assert scale_window(2.0, 0.4, (1.0, 2.5)) == pytest.approx((1.2, 2.5))
+    # A Kinect file longer than the Vicon one, the Kinect no faster than nominal: the nominal rate.
+    assert scale_window(0.6, 0.2, (1.0, 2.5)) == (1.0, 1.0)
+    with pytest.raises(AlignmentError, match="tolerance must be >= 0"):
+        scale_window(1.2, -0.1, (1.0, 2.5))

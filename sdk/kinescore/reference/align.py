@@ -10,6 +10,12 @@ not matter, and channels weigh by how much they move). Only offsets leaving at l
 the best offset and the RMS residual of the joint centres over the overlap after a rigid (Kabsch)
 registration of the Kinect points onto the Vicon ones. `time_normalise` is the other option:
 each repetition resampled to 0-100 % (101 samples).
+
+The Kinect's real rate can also be searched (`time_scales`), and bounded by the files' durations
+(`duration_tolerance`): both devices' files are cut from the same performance of one repetition, so
+the Kinect file, re-timed, should last about as long as the Vicon one. Unbounded, a weakly moving
+repetition (UI-PRMD's shoulder extension, pooled correlation 0.5-0.8) can peak at twice the real
+scale, the re-timed Kinect covering the Vicon with half of its frames, on a tracking artefact's jumps.
 """
 
 from __future__ import annotations
@@ -26,6 +32,30 @@ SPINE_BASE = MODEL_JOINT_CENTRES.index("SpineBase")
 VERTICAL_AXIS = 1  # model frame Y is up
 DEFAULT_COMMON_RATE_HZ = 100.0
 DEFAULT_MIN_OVERLAP = 0.6
+
+
+def duration_ratio(n_kinect: int, kinect_rate_hz: float, n_vicon: int, vicon_rate_hz: float) -> float:
+    """How much longer the Vicon repetition lasts than the Kinect's frames at their nominal rate say."""
+    kinect_s = (n_kinect - 1) / kinect_rate_hz
+    if kinect_s <= 0:
+        raise AlignmentError(f"Kinect repetition of {n_kinect} frames has no duration")
+    return ((n_vicon - 1) / vicon_rate_hz) / kinect_s
+
+
+def scale_window(ratio: float, tolerance: float, limits: tuple[float, float]) -> tuple[float, float]:
+    """The time scales within `tolerance` (a fraction) of the duration ratio, inside limits (lowest, highest).
+
+    A window wholly outside the limits shrinks to the nearest limit (a Kinect file longer than the
+    Vicon one when the Kinect cannot run faster than its nominal rate: the nominal rate).
+    """
+    lowest, highest = limits
+    if not 0 < lowest <= highest:
+        raise AlignmentError(f"time scale limits must satisfy 0 < lowest <= highest, got {limits}")
+    if not tolerance >= 0:
+        raise AlignmentError(f"duration tolerance must be >= 0, got {tolerance}")
+    low = min(max(ratio * (1.0 - tolerance), lowest), highest)
+    high = max(min(ratio * (1.0 + tolerance), highest), lowest)
+    return low, high
 
 
 class AlignmentError(ValueError):
@@ -158,6 +188,14 @@ def best_lag(a: np.ndarray, b: np.ndarray, min_overlap: float) -> tuple[int, flo
     return best
 
 
+def _on_tolerance_edge(scale: float, window: tuple[float, float], limits: tuple[float, float]) -> bool:
+    """Whether a scale sits on an end of the window that the duration tolerance (not a limit) set."""
+    step = 0.01 + 1e-9
+    low_edge = window[0] > limits[0] and scale <= window[0] + step
+    high_edge = window[1] < limits[1] and scale >= window[1] - step
+    return low_edge or high_edge
+
+
 def align_repetitions(
     kinect: np.ndarray,
     vicon: np.ndarray,
@@ -166,6 +204,7 @@ def align_repetitions(
     rate_hz: float = DEFAULT_COMMON_RATE_HZ,
     min_overlap: float = DEFAULT_MIN_OVERLAP,
     time_scales: tuple[float, float] | None = None,
+    duration_tolerance: float | None = None,
 ) -> Alignment:
     """Align two joint-centre series of one repetition, both (n, 15, 3) in the model frame.
 
@@ -173,7 +212,9 @@ def align_repetitions(
     than its frame count at `kinect_rate_hz` says (coarse grid, then refined to 0.01). UI-PRMD's
     subject-1 Kinect recordings of the shoulder movements hold 1.4-2.1 times fewer frames than 30 Hz
     over the Vicon's duration (dropped frames; the pooled correlation rises from ~0.98 to ~0.995
-    with the scale), subject 2's match within 4 %.
+    with the scale), subject 2's match within 4 %. `duration_tolerance` (a fraction, with `time_scales`):
+    search only the scales within it of the files' duration ratio (`duration_ratio`, `scale_window`),
+    and take the ratio itself when the best scale is on an end of that window (no correlation peak).
     """
     kinect = _check_series(kinect, "Kinect joint centres")
     vicon = _check_series(vicon, "Vicon joint centres")
@@ -191,10 +232,17 @@ def align_repetitions(
         best = attempt(1.0)
     else:
         lowest, highest = time_scales
+        if duration_tolerance is not None:
+            ratio = duration_ratio(kinect.shape[0], kinect_rate_hz, vicon.shape[0], vicon_rate_hz)
+            lowest, highest = scale_window(ratio, duration_tolerance, time_scales)
         coarse = [attempt(s) for s in np.arange(lowest, highest + 1e-9, 0.05)]
         centre = max(coarse, key=lambda a: a[0])[2]
         fine = np.arange(max(lowest, centre - 0.05), min(highest, centre + 0.05) + 1e-9, 0.01)
         best = max([attempt(s) for s in fine] + coarse, key=lambda a: a[0])
+        if duration_tolerance is not None and _on_tolerance_edge(best[2], (lowest, highest), time_scales):
+            # No peak inside the window: the correlation still rises where the stretched Kinect
+            # overlaps less of itself (its bias on a weakly moving repetition), so the durations decide.
+            best = attempt(min(max(ratio, lowest), highest))
     correlation, lag, scale, k = best
     start_v = max(0, -lag)
     stop_v = min(v.shape[0], k.shape[0] - lag)

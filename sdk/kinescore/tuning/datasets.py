@@ -6,7 +6,7 @@ is what the filter sees, the reference is the whole-trial kinematic
 optimisation of the same model on the Vicon markers (`kinescore.reference.angles`), moved onto the
 Kinect clock with the offset and the Kinect time scale of `align_repetitions` (the Kinect frames are
 re-timed onto the Vicon's time base: some UI-PRMD Kinect files hold far fewer frames than 30 Hz over
-the repetition; kinect_t = vicon_t + offset) and linearly interpolated at the Kinect frames; Kinect frames outside the Vicon repetition get NaN (they are left
+the repetition; kinect_t = vicon_t + offset; the scale bounded by the files' durations) and linearly interpolated at the Kinect frames; Kinect frames outside the Vicon repetition get NaN (they are left
 out of the cost and the metrics). The same alignments give R from data (the paper's Fig. 3); both
 use the marker-based centres with the model-consistent SpineBase (`reference.angles`).
 
@@ -42,6 +42,29 @@ from kinescore.tuning.optimal import TuningTrial, angle_columns
 # shorter: a Kinect v2 delivers at most 30 frames a second (searched down to 0.7, the squats chose
 # 0.90-0.98, fitting the folded Kinect legs rather than the clock, and read 3° worse).
 KINECT_TIME_SCALES = (1.0, 2.5)
+# ... and within this fraction of the files' duration ratio (Vicon duration / Kinect frames at 30 Hz),
+# the ratio itself when the correlation has no peak inside (reference.align_repetitions): both files
+# are cut from the same performance of one repetition, so the whole Kinect file should overlap the
+# Vicon one. Unbounded, 4 of s01's 10 correct shoulder extensions (pooled correlation 0.5-0.75, the
+# side-on subject's occluded left wrist jumping) took 2.0-2.5 where the durations say 1.16-1.24, the
+# correlation rising all the way to the limit. The cut points do differ: where the correlation is
+# unambiguous (r > 0.95, 20 files) its scale reaches 1.36 x the ratio (m07_s01_e01: 1.50 for 1.10,
+# that Vicon file starting mid-rise), hence 0.4.
+KINECT_DURATION_TOLERANCE = 0.4
+
+
+def align_kinect_to_vicon(
+    kinect: np.ndarray, vicon: np.ndarray, kinect_rate_hz: float, vicon_rate_hz: float
+) -> Alignment:
+    """`align_repetitions` of one UI-PRMD pair with the Kinect time scale searched within its bounds."""
+    return align_repetitions(
+        kinect,
+        vicon,
+        kinect_rate_hz,
+        vicon_rate_hz,
+        time_scales=KINECT_TIME_SCALES,
+        duration_tolerance=KINECT_DURATION_TOLERANCE,
+    )
 
 
 def tuned_joints(profile: Profile) -> tuple[str, ...]:
@@ -119,7 +142,7 @@ def load_paired_trial(root: str | Path, name: str, model: BodyModel) -> PairedTr
     kinect_rate = float(recording.rate_hz or 30.0)
     vicon_centres, vicon_rate = vicon_reference_centres(str(vicon_path))
     reference = reference_angles(model, vicon_centres, vicon_rate)
-    alignment = align_repetitions(centres, vicon_centres, kinect_rate, vicon_rate, time_scales=KINECT_TIME_SCALES)
+    alignment = align_kinect_to_vicon(centres, vicon_centres, kinect_rate, vicon_rate)
     # The Kinect's frames on the Vicon's time base: the filter then steps with the real frame interval.
     times = times[0] + alignment.kinect_time_scale * (times - times[0])
     vicon_clock = (times - times[0]) - alignment.offset_s
