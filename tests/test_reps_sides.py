@@ -64,3 +64,21 @@ def test_a_raise_is_counted_on_the_leg_that_moved():
     # Judged on the right leg's rise (hip 100 + tilt 10 at its peak, a little less once smoothed), not the
     # left's 50.
     assert math.isclose(reps[0].amplitude, 105.0, abs_tol=8.0)
+
+
+def test_a_rest_guessed_from_a_rising_opening_follows_the_arm_down():
+    """A stream opening as the right arm starts back (elevation 14 -> 24 deg in its first 0.2 s: a short opening
+    taken for rest, but rising), then extensions back to back, never still between them, the arm back at 5 deg
+    each time (UI-PRMD m08 s01 on the Vicon marker geometry: rest 15.8 deg from an opening 13 -> 25, the arm
+    back at 5-7). Once the arm has come clearly lower, that is the rest: the small extensions (to 25 deg, 20
+    above it, over the 13.5 deg start level, under the 22.5 deg partial level) are found, as partials, and the
+    whole ones measure from below the opening. From the opening's 17.7 deg the small ones rose 8 deg only and
+    were not seen."""
+    flex_r = [(0, -14), (0.2, -24), (0.9, -50), (1.8, -5), (2.0, -5), (2.8, -25), (3.6, -5), (3.8, -5), (4.8, -50)]
+    flex_r += [(5.8, -5), (6.0, -5), (6.8, -26), (7.6, -5), (7.8, -5), (8.8, -48), (9.8, -5), (11.0, -5)]
+    keys = {"arm_flex_r": flex_r, "arm_flex_l": [(0, -5), (11.0, -5)]}
+    t, samples = _samples(11.0, keys, noise=0.5, seed=3)
+    reps = _reps("shoulder_extension", t, samples)
+    assert [(r.side, r.partial) for r in reps] == [("right", p) for p in (False, True, False, True, False)]
+    # From at least the end level (6.75 deg) under the opening's 17.7: the floor as the arm came down.
+    assert [r.amplitude > peak - 17.7 + 6.75 for r, peak in zip(reps[2::2], (50, 48), strict=True)] == [True, True]

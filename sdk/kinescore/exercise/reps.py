@@ -22,8 +22,8 @@ therapist's version):
   level taken for rest. It is believed (and announced) only once it is whole: it reached the partial
   level (a one-arm raise of a `both` profile: on that arm, as it is judged) and the person ended it where
   they began it (pelvis within `FIRST_REP_MAX_DISPLACEMENT`: walking in does not come back; a side lunge
-  does). A floor taken for rest gives way to a clearly lower one near the usual rest (a stream that opened
-  on the way up).
+  does). A floor, or a short opening that was already rising, taken for rest gives way to a clearly lower
+  one near the usual rest (a stream that opened on the way up).
 - A repetition starts when the signal rises above baseline + start level (after the refractory time) and
   ends when it falls back below baseline + end level (hysteresis). Its true start is found by walking back
   to where the signal left rest; its end is the lowest point within `SETTLE_TIME` after the end crossing,

@@ -102,7 +102,10 @@ class SideDetector:
         self.last_end = -1
         self.opening = True  # the stream's first samples may still be taken for rest
         self.floor: deque[tuple[float, float]] = deque()  # (t, s), increasing s: the running minimum
-        self.floor_based = False  # the baseline is a floor a first repetition began from, not a rest seen
+        # The baseline is a guess, not a rest seen still for rest_time: a floor a first repetition began from,
+        # or a stream's short opening that was already rising.
+        self.rest_guessed = False
+        self.rising_opening = False  # the still level just returned is such an opening
         self.reported = 0  # repetitions this state machine has had reported
         self.counted_until = -math.inf  # end (s) of the last repetition it had counted (not partial)
         self.left_rest_with_peer = False  # the peer's repetition ended while this side was away from rest
@@ -155,6 +158,7 @@ class SideDetector:
         self.still.append((t, s))
         while self.still and self.still[0][0] < t - self.rest_time:
             self.still.popleft()
+        self.rising_opening = False
         if t - self.still[0][0] < 0.9 * self.rest_time:
             self.still_since = None
             return self._opening_level(t)
@@ -194,6 +198,8 @@ class SideDetector:
             or self.owner.pelvis_travel(t_first, t) > OPENING_MAX_TRAVEL
         ):
             return None
+        # Rising (by the trend that makes a longer stretch not still): the movement may have begun, a guess.
+        self.rising_opening = float(np.median(values[len(values) // 2 :])) - level > self.rest_band / 3
         return level
 
     def reached_partial(self, rep: Rep, end: int) -> bool:
@@ -218,7 +224,7 @@ class SideDetector:
             if level is not None:
                 self.close(self.owner.index_at(t - RETURN_STILL_TIME))
                 if self.baseline is not None:  # (a first repetition that was not one has left it unknown)
-                    self.baseline, self.floor_based = level, False
+                    self.baseline, self.rest_guessed = level, False
                 return
             self._rising_or_holding(k, t, s)
         else:
@@ -239,14 +245,16 @@ class SideDetector:
                 and s <= still + self.rest_band / 3
             )
             if self.baseline is None or slightly_lower or believable_after_quiet:
-                self.baseline, self.floor_based = still, False
+                self.baseline, self.rest_guessed = still, self.rising_opening
         if self.baseline is None:
             self._first_movement(k, t, s)
             return
-        if self.floor_based and self.peer is None:
-            # Rest taken from a floor, never seen: a stream opening on the way up (the arm half raised) made
-            # that floor; once the person has come clearly lower, near the usual rest, that is the rest. (Not
-            # with a peer side: the other side's movement takes this side's signal below its rest.)
+        if self.rest_guessed and (self.peer is None or self.owner.limb_signals):
+            # Rest guessed from a floor or a rising opening: a stream opening on the way up (the arm half raised)
+            # made it; once the person has come clearly lower, near the usual rest, that is the rest (UI-PRMD
+            # m08 s01: 15.8 deg on the Vicon marker geometry from an opening rising 5.5 deg, the arm back at
+            # 5-7 between extensions). Not with a mirrored peer side: the other side's movement takes this
+            # side's signal below its rest; an independent limb's signal is not moved by the other's.
             lowest = self._lowest_recent(t, s)
             if (
                 lowest < self.baseline - self.end_level
@@ -297,7 +305,7 @@ class SideDetector:
             and self._peer_at_rest()
         ):
             self.baseline = lowest
-            self.floor_based = True
+            self.rest_guessed = True
             self._begin(k, t, s)
             assert self.rep is not None
             self.rep.provisional = True
