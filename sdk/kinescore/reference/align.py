@@ -32,6 +32,10 @@ SPINE_BASE = MODEL_JOINT_CENTRES.index("SpineBase")
 VERTICAL_AXIS = 1  # model frame Y is up
 DEFAULT_COMMON_RATE_HZ = 100.0
 DEFAULT_MIN_OVERLAP = 0.6
+# The durations bound the time scale only if, at their ratio, the two files overlap as wholes: the
+# best offset within this fraction of the shorter repetition (measured at most 13 % where the traces
+# agree, m07_s01_e01; UI-PRMD's m09 s01 pairs sit at the 40 % that min_overlap allows at any scale).
+MAX_DURATION_OFFSET = 0.25
 
 
 def duration_ratio(n_kinect: int, kinect_rate_hz: float, n_vicon: int, vicon_rate_hz: float) -> float:
@@ -214,7 +218,8 @@ def align_repetitions(
     over the Vicon's duration (dropped frames; the pooled correlation rises from ~0.98 to ~0.995
     with the scale), subject 2's match within 4 %. `duration_tolerance` (a fraction, with `time_scales`):
     search only the scales within it of the files' duration ratio (`duration_ratio`, `scale_window`),
-    and take the ratio itself when the best scale is on an end of that window (no correlation peak).
+    and take the ratio itself when the best scale is on an end of that window (no correlation peak);
+    unbounded when, at the ratio, the best offset exceeds MAX_DURATION_OFFSET of the shorter repetition.
     """
     kinect = _check_series(kinect, "Kinect joint centres")
     vicon = _check_series(vicon, "Vicon joint centres")
@@ -232,17 +237,22 @@ def align_repetitions(
         best = attempt(1.0)
     else:
         lowest, highest = time_scales
+        at_ratio = None
         if duration_tolerance is not None:
             ratio = duration_ratio(kinect.shape[0], kinect_rate_hz, vicon.shape[0], vicon_rate_hz)
-            lowest, highest = scale_window(ratio, duration_tolerance, time_scales)
+            at_ratio = attempt(min(max(ratio, lowest), highest))
+            if abs(at_ratio[1]) <= MAX_DURATION_OFFSET * min(at_ratio[3].shape[0], v.shape[0]):
+                lowest, highest = scale_window(ratio, duration_tolerance, time_scales)
+            else:  # at the durations' scale the files do not overlap as wholes: not the same cut
+                at_ratio = None
         coarse = [attempt(s) for s in np.arange(lowest, highest + 1e-9, 0.05)]
         centre = max(coarse, key=lambda a: a[0])[2]
         fine = np.arange(max(lowest, centre - 0.05), min(highest, centre + 0.05) + 1e-9, 0.01)
         best = max([attempt(s) for s in fine] + coarse, key=lambda a: a[0])
-        if duration_tolerance is not None and _on_tolerance_edge(best[2], (lowest, highest), time_scales):
+        if at_ratio is not None and _on_tolerance_edge(best[2], (lowest, highest), time_scales):
             # No peak inside the window: the correlation still rises where the stretched Kinect
             # overlaps less of itself (its bias on a weakly moving repetition), so the durations decide.
-            best = attempt(min(max(ratio, lowest), highest))
+            best = at_ratio
     correlation, lag, scale, k = best
     start_v = max(0, -lag)
     stop_v = min(v.shape[0], k.shape[0] - lag)

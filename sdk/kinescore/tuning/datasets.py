@@ -49,7 +49,8 @@ KINECT_TIME_SCALES = (1.0, 2.5)
 # side-on subject's occluded left wrist jumping) took 2.0-2.5 where the durations say 1.16-1.24, the
 # correlation rising all the way to the limit. The cut points do differ: where the correlation is
 # unambiguous (r > 0.95, 20 files) its scale reaches 1.36 x the ratio (m07_s01_e01: 1.50 for 1.10,
-# that Vicon file starting mid-rise), hence 0.4.
+# that Vicon file starting mid-rise), hence 0.4. Unbounded where the durations are refuted (at their
+# ratio the files do not overlap as wholes: align.MAX_DURATION_OFFSET; all ten m09 s01 pairs).
 KINECT_DURATION_TOLERANCE = 0.4
 
 
