@@ -348,3 +348,64 @@ def test_the_short_stand_is_at_most_the_learning_window() -> None:
         FilterTuning(length_learning_s=0.2, length_short_stand_s=0.3)
     with pytest.raises(ValueError, match="length_short_stand_s"):
         FilterTuning(length_short_stand_s=0.1)
+
+
+def test_a_one_frame_kinect_bend_spike_does_not_set_the_knee_moving(model: BodyModel) -> None:
+    # UI-PRMD hurdle step: as the thigh passes 60-90° the Kinect's bend jumps for one frame (71 -> 140 -> 95°).
+    # With the full gain that jump goes into the knee's speed and carries the knee on past the data for the next
+    # frames (measured: 21.7° off at worst over the 6 frames after it); angles only, it ends with the frame (6.4°).
+    times = np.arange(0.0, 3.0, 1.0 / RATE)
+    lift = np.sin(np.pi * np.clip((times - 0.5) / 2.0, 0.0, 1.0)) ** 2
+    truth = np.tile(model.neutral(), (times.size, 1))
+    knee, hip = model.index("knee_angle_r"), model.index("hip_flexion_r")
+    truth[:, knee] = truth[:, hip] = np.radians(90.0) * lift
+    centres = np.stack([model.positions(p) for p in truth])
+    spike = int(np.searchsorted(times, 1.0))
+    bent = truth[spike].copy()
+    bent[knee] += np.radians(60.0)
+    centres[spike, ANKLE_R] = model.positions(bent)[ANKLE_R]
+
+    def worst_after_spike_deg(moves_motion: bool) -> float:
+        tuning = FilterTuning(
+            knee_angle_sd_deg=2.0,
+            robust_joint_threshold=4.0,
+            joint_outlier=None,
+            joint_offset_m=None,
+            bend_moves_motion=moves_motion,
+        )
+        outputs = _run(model, tuning, times, centres)
+        after = range(spike + 1, spike + 7)
+        return float(np.degrees(max(abs(outputs[k].params[knee] - truth[k, knee]) for k in after)))
+
+    assert worst_after_spike_deg(True) > 15.0
+    assert worst_after_spike_deg(False) < 10.0
+
+
+def test_an_angles_only_bend_update_leaves_the_motion_and_keeps_p_exact() -> None:
+    # The gain's motion rows are zero; P is the Joseph form of that gain (dense numpy here), symmetric; with no
+    # motion rows the gain is the Kalman gain and the update is coordinate_update's.
+    from kinescore.filter.hinges import angles_only_update
+    from kinescore.filter.kernels import coordinates_update
+
+    rng = np.random.default_rng(7)
+    n_coords, size = 3, 11  # 3 angles, 3 velocities, 3 accelerations, 2 lengths
+    root = rng.normal(size=(size, size))
+    p0 = root @ root.T + size * np.eye(size)
+    x0 = rng.normal(size=size)
+    coordinates, values, variance = np.array([1, 2]), np.array([0.7, np.nan]), 0.05
+    x, p = x0.copy(), p0.copy()
+    angles_only_update(x, p, coordinates, values, variance, n_coords)
+    c = 1
+    gain = p0[:, c] / (p0[c, c] + variance)
+    gain[n_coords : 3 * n_coords] = 0.0
+    a = np.eye(size) - np.outer(gain, np.eye(size)[c])
+    np.testing.assert_allclose(x, x0 + gain * (values[0] - x0[c]), atol=1e-12)
+    np.testing.assert_allclose(p, a @ p0 @ a.T + variance * np.outer(gain, gain), atol=1e-10)
+    np.testing.assert_array_equal(x[n_coords : 3 * n_coords], x0[n_coords : 3 * n_coords])
+    np.testing.assert_allclose(p, p.T, atol=1e-12)
+    x_optimal, p_optimal = x0.copy(), p0.copy()
+    coordinates_update(x_optimal, p_optimal, coordinates, values, variance)
+    x, p = x0.copy(), p0.copy()
+    angles_only_update(x, p, coordinates, values, variance, 0)
+    np.testing.assert_allclose(x, x_optimal, atol=1e-12)
+    np.testing.assert_allclose(p, p_optimal, atol=1e-10)

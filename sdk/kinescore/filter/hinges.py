@@ -76,14 +76,50 @@ def believed_hinge_cosines(
         out[k] = hinge_cosine(centres, chains[k, 0], chains[k, 1], chains[k, 2]) if believed else np.nan
 
 
+@njit(cache=True)
+def angles_only_update(
+    x: np.ndarray, p: np.ndarray, coordinates: np.ndarray, values: np.ndarray, variance: float, n_coords: int
+) -> None:
+    """Each `coordinates[k]` measured at `values[k]` (NaN: not measured), in turn, with a gain that is the Kalman
+    gain except on the motion rows (n_coords..3 n_coords: the velocities and accelerations), which get none; P by
+    the Joseph form, which holds for any gain: P − K pᵀ − p Kᵀ + S K Kᵀ (p = P's column of the coordinate,
+    S = p_c + variance), symmetric by construction."""
+    size = x.size
+    gain, column = np.empty(size), np.empty(size)
+    for k in range(coordinates.size):
+        if not np.isfinite(values[k]):
+            continue
+        c = coordinates[k]
+        s = p[c, c] + variance
+        innovation = values[k] - x[c]
+        for i in range(size):
+            column[i] = p[i, c]
+            gain[i] = 0.0 if n_coords <= i < 3 * n_coords else column[i] / s
+        for i in range(size):
+            x[i] += gain[i] * innovation
+        for i in range(size):
+            for j in range(size):
+                p[i, j] += s * gain[i] * gain[j] - gain[i] * column[j] - column[i] * gain[j]
+
+
 class HingeAngles:
     """Per chain whose three centres are tracked (none inferred, none excluded), a scalar update of its hinge
-    coordinate towards the raw angle, with SD `sd_deg`."""
+    coordinate towards the raw angle, with SD `sd_deg`; with `moves_motion` False the angles alone are corrected
+    (FilterTuning.bend_moves_motion)."""
 
-    def __init__(self, kin: BodyModel, chains: np.ndarray, coordinates: tuple[str, ...], sd_deg: float) -> None:
+    def __init__(
+        self,
+        kin: BodyModel,
+        chains: np.ndarray,
+        coordinates: tuple[str, ...],
+        sd_deg: float,
+        moves_motion: bool = True,
+    ) -> None:
         if len(coordinates) != len(chains):
             raise ValueError(f"HingeAngles: {len(chains)} chains but {len(coordinates)} coordinates {coordinates}")
         self.variance = float(np.radians(sd_deg) ** 2)
+        self.moves_motion = moves_motion
+        self.n_coords = kin.n_coords
         self.chains = chains
         self.coordinates = np.array([kin.index(name) for name in coordinates], dtype=np.int64)
         self.measured = np.full(len(chains), np.nan)
@@ -103,8 +139,15 @@ class HingeAngles:
         np.subtract(np.pi, np.arccos(self._cosines), out=self.measured)
 
     def update(self, x: np.ndarray, p: np.ndarray) -> None:
-        """The measured hinges' pseudo-measurements, in place on the posterior (x, P): H = the coordinate's unit row."""
-        coordinates_update(x, p, self.coordinates, self.measured, self.variance)
+        """The measured hinges' pseudo-measurements, in place on the posterior (x, P): H = the coordinate's unit row.
+
+        With moves_motion False the velocities and accelerations get no gain: on the UI-PRMD hurdle step the Kinect's
+        bend jumps for one frame as the thigh passes 60-90° (71 → 140 → 95°), and the full gain gave that jump to the
+        knee's speed, which carried the knee 10-24° past the raw bend for the next 4-6 frames (docs/filter.md)."""
+        if self.moves_motion:
+            coordinates_update(x, p, self.coordinates, self.measured, self.variance)
+        else:
+            angles_only_update(x, p, self.coordinates, self.measured, self.variance, self.n_coords)
 
 
 def knee_angles(kin: BodyModel, tuning: FilterTuning) -> HingeAngles:
@@ -113,7 +156,8 @@ def knee_angles(kin: BodyModel, tuning: FilterTuning) -> HingeAngles:
     if tuning.knee_angle_sd_deg is None:
         raise ValueError("knee_angles needs tuning.knee_angle_sd_deg (None turns the prior off)")
     chains = chain_rows(("Hip", "Knee", "Ankle"))
-    return HingeAngles(kin, chains, tuple(f"knee_angle_{s}" for _, s in SIDES), tuning.knee_angle_sd_deg)
+    knees = tuple(f"knee_angle_{s}" for _, s in SIDES)
+    return HingeAngles(kin, chains, knees, tuning.knee_angle_sd_deg, tuning.bend_moves_motion)
 
 
 def elbow_angles(kin: BodyModel, tuning: FilterTuning) -> HingeAngles:
@@ -122,4 +166,5 @@ def elbow_angles(kin: BodyModel, tuning: FilterTuning) -> HingeAngles:
     if tuning.elbow_angle_sd_deg is None:
         raise ValueError("elbow_angles needs tuning.elbow_angle_sd_deg (None turns the prior off)")
     chains = chain_rows(("Shoulder", "Elbow", "Wrist"))
-    return HingeAngles(kin, chains, tuple(f"elbow_flex_{s}" for _, s in SIDES), tuning.elbow_angle_sd_deg)
+    elbows = tuple(f"elbow_flex_{s}" for _, s in SIDES)
+    return HingeAngles(kin, chains, elbows, tuning.elbow_angle_sd_deg, tuning.bend_moves_motion)

@@ -260,6 +260,13 @@ class FilterTuning(_Strict):
         "the raw hip-knee-ankle angle of its tracked Kinect centres, with this SD (°); the Kinect keeps a raised leg's "
         "bend where it loses its direction (a leg pointing at the camera: filter.legs)",
     )
+    bend_moves_motion: bool = Field(
+        True,
+        description="whether the knee and elbow bend pseudo-measurements (knee_angle_sd_deg, elbow_angle_sd_deg) also "
+        "correct the velocities and accelerations, as the Kalman gain would (True), or the angles only (False: a "
+        "one-frame Kinect bend spike then moves the angle for that frame but does not set the motion going; "
+        "filter.hinges)",
+    )
     elbow_angle_sd_deg: float | None = Field(
         None,
         gt=0.0,
