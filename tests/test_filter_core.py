@@ -37,6 +37,17 @@ def wide_tuning(model: BodyModel) -> FilterTuning:
     )
 
 
+def crossed_limits_tuning(model: BodyModel, session) -> FilterTuning:
+    """The knees' and the right elbow's upper limits at the middle of the session's own range of them: the
+    restricted gain is then active on most frames whatever the start fit (the default limits were reached
+    only through a start whose lengths sat on their bounds)."""
+    _, truth, _ = session
+    joints = ("knee_angle_r", "knee_angle_l", "elbow_flex_r")
+    return FilterTuning(
+        joint_limits_deg={name: (-10.0, float(np.degrees(np.median(truth[:, model.index(name)])))) for name in joints}
+    )
+
+
 def assert_spd(p: np.ndarray) -> None:
     assert np.allclose(p, p.T, rtol=0.0, atol=1e-12 * np.abs(p).max())
     cho_factor(0.5 * (p + p.T))  # raises if not positive definite
@@ -93,7 +104,7 @@ def frames_with_gaps(session, seed: int = 5):
 def test_covariance_stays_exactly_symmetric_through_constraints_and_missing_joints(model: BodyModel, session) -> None:
     # The prediction reads P's upper blocks and mirrors them (kernels.predict): every other writer of P,
     # the update and the restricted-gain term included, must hand it on exactly symmetric.
-    cekf = ConstrainedEKF(model)
+    cekf = ConstrainedEKF(model, crossed_limits_tuning(model, session))
     active = 0
     for t, z, states in frames_with_gaps(session):
         out = cekf.step(t, z, states)
@@ -105,7 +116,8 @@ def test_covariance_stays_exactly_symmetric_through_constraints_and_missing_join
 def test_clamps_in_the_prediction_and_update_calls_equal_the_calls_one_by_one(model: BodyModel, session) -> None:
     # kernels.predict_clamped / update_clamped (no prior in between) against predict, update, clamp and the
     # restricted-gain term called one by one (the path of a profile with priors): the same bits.
-    fused, separate = ConstrainedEKF(model), ConstrainedEKF(model)
+    tuning = crossed_limits_tuning(model, session)
+    fused, separate = ConstrainedEKF(model, tuning), ConstrainedEKF(model, tuning)
     separate._clamp_with_predict = separate._clamp_with_update = False
     active = 0
     for t, z, states in frames_with_gaps(session):

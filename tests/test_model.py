@@ -10,7 +10,7 @@ import pytest
 
 from kinescore.model import COORDINATE_NAMES, LENGTH_NAMES, BodyModel, Workspace
 from kinescore.model.geometric import geometric_parameters
-from kinescore.model.ik import fit_frame
+from kinescore.model.ik import Solver, fit_frame
 from kinescore.sensors.mapping import MODEL_JOINT_CENTRES
 
 from conftest import random_feasible_pose
@@ -112,13 +112,14 @@ def test_geometric_angles_are_nan_where_centres_are_missing(model: BodyModel) ->
     assert np.isfinite(g[model.index("elbow_flex_r")])
 
 
+@pytest.mark.parametrize("solver", ["trf", "lm"])
 @pytest.mark.parametrize("variant", ["paper22", "lumbar3"])
-def test_one_frame_fit_recovers_angles_and_lengths(variant: str) -> None:
+def test_one_frame_fit_recovers_angles_and_lengths(variant: str, solver: Solver) -> None:
     model = BodyModel(variant)
     rng = np.random.default_rng(2024)
     for _ in range(8):
         truth = random_feasible_pose(model, rng)
-        fit = fit_frame(model, model.positions(truth))
+        fit = fit_frame(model, model.positions(truth), solver=solver)
         angles = model.rotation_mask
         assert np.rad2deg(np.abs(fit.params[: model.n_coords] - truth[: model.n_coords])[angles]).max() < 0.5
         assert np.abs(fit.params[model.n_coords :] - truth[model.n_coords :]).max() < 1e-3

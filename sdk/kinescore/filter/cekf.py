@@ -48,6 +48,7 @@ from kinescore.filter.restarts import (
 from kinescore.filter.smoother import smooth_outputs
 from kinescore.filter.tuning import FilterTuning
 from kinescore.model import BodyModel
+from kinescore.model.ik import Solver
 from kinescore.sensors import Frame, model_measurement
 from kinescore.sensors.kinect import N_KINECT_JOINTS
 from kinescore.sensors.mapping import N_JOINT_CENTRES
@@ -224,8 +225,10 @@ class ConstrainedEKF:
         parameters: filter.restarts.geometric_start), zero velocities and accelerations, P0."""
         nc = self.n_coords
         lengths = self.x[3 * nc :].copy() if keep_lengths else None
+        # A restart's fits by Levenberg-Marquardt (~2-3 ms), the first start's by trf (filter.restarts.anatomical_fit).
+        solver: Solver = "trf" if self.t is None else "lm"
         start = (
-            anatomical_fit(self.kin, centres, self.height_m, lengths).params
+            anatomical_fit(self.kin, centres, self.height_m, lengths, solver).params
             if refit
             else geometric_start(self.kin, centres, self.height_m, lengths)
         )

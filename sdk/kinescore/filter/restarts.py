@@ -21,7 +21,7 @@ from kinescore.filter.constraints import Bounds
 from kinescore.filter.tuning import FilterTuning
 from kinescore.model import BodyModel
 from kinescore.model.coordinates import DEFAULT_HEIGHT_M
-from kinescore.model.ik import FitResult, fit_frame, initial_guess
+from kinescore.model.ik import FitResult, Solver, fit_frame, initial_guess
 
 # Ball joints as intrinsic Z-X-Y Euler triples (model.coordinates): (a, b, c) and its twin
 # (a + π, π − b, c + π) put every joint centre at exactly the same place.
@@ -35,6 +35,8 @@ BALL_JOINTS: tuple[tuple[str, str, str], ...] = (
 )
 MIN_CENTRES_TO_INITIALISE = 5  # fewer and the one-frame fit is meaningless (model.ik.fit_frame)
 MIN_EIGENVALUE = 1e-12
+LM_TOLERANCE = 1e-8  # a restart's fits stop when a step lowers the squared residual by less than this fraction
+TRF_TOLERANCE = 1e-10  # the first start's: model.ik.fit_frame's default
 
 
 def nearest_positive_definite(covariance: np.ndarray) -> np.ndarray:
@@ -58,20 +60,30 @@ def ball_joint_indices(model: BodyModel, filter_model: BodyModel) -> np.ndarray:
 
 
 def anatomical_fit(
-    model: BodyModel, centres: np.ndarray, height_m: float | None, lengths: np.ndarray | None
+    model: BodyModel,
+    centres: np.ndarray,
+    height_m: float | None,
+    lengths: np.ndarray | None,
+    solver: Solver = "trf",
 ) -> FitResult:
-    """The one-frame fit, started from the geometric solution and from the neutral pose.
+    """The one-frame fit, started from the geometric solution and from the neutral pose, by `solver`
+    (model.ik.fit_frame). A restart's (cekf) by its projected Levenberg-Marquardt, "lm": ~2-3 ms of CPU where
+    scipy's "trf" takes 17-25 ms, on the frame thread of a live worker (issue 11 item 3; docs/filter.md,
+    "Restarts in 3 ms"); the first start's by trf, which the profiles were tuned with.
 
     Joint centres do not pick an Euler branch (a straight arm hanging down fits as (0°, -8°, 0°)
     and as (185°, -190°, 50°)); the geometric start sometimes lands on the far one and the filter
     then stays there. The fit from the neutral pose is kept unless it fits clearly worse, or unless it
     traps an elbow the geometric fit does not (`trapped_elbows`).
     """
-    geometric = fit_frame(model, centres, height_m=height_m, lengths=lengths)
+    tolerance = LM_TOLERANCE if solver == "lm" else TRF_TOLERANCE
+    geometric = fit_frame(model, centres, height_m=height_m, lengths=lengths, solver=solver, tolerance=tolerance)
     start = model.neutral(height_m or DEFAULT_HEIGHT_M)
     if np.isfinite(centres[0]).all():
         start[:3] = centres[0]  # the SpineBase is the pelvis position
-    neutral = fit_frame(model, centres, height_m=height_m, start=start, lengths=lengths)
+    neutral = fit_frame(
+        model, centres, height_m=height_m, start=start, lengths=lengths, solver=solver, tolerance=tolerance
+    )
     if neutral.rms_m > 1.1 * geometric.rms_m + 0.002:
         return geometric
     return geometric if trapped_elbows(model, neutral.params) > trapped_elbows(model, geometric.params) else neutral

@@ -1,16 +1,20 @@
 """One-frame kinematic optimisation: the angles and lengths that best fit one frame's joint centres.
 
-Bounded nonlinear least squares (scipy's trust-region-reflective `least_squares`) inside the joint
-limits, started from the geometric solution. It initialises the filter (the paper's §3.4 MKO on the
-first sample) and re-initialises it after a dropout or a divergence; it is also baseline (b) of the
-accuracy benchmark.
+Bounded nonlinear least squares inside the joint limits, started from the geometric solution: scipy's
+trust-region-reflective `least_squares` (`solver="trf"`, to tight tolerances: the filter's first start, the
+paper's §3.4 MKO on the first sample; the reference fits; baseline (b) of the accuracy benchmark), or a projected
+Levenberg-Marquardt (`solver="lm"`) that reaches the same minimum from the same start at a seventh of the cost:
+the filter's restarts after a dropout or a divergence, which run on a live worker's frame thread.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
+from scipy.linalg.lapack import dpotrf, dpotrs
 from scipy.optimize import least_squares
 
 from kinescore.model.body import BodyModel
@@ -20,6 +24,14 @@ from kinescore.model.geometric import geometric_parameters
 # Lengths may be fitted anywhere in this range around the anthropometric default: wide, because the
 # subject's height is usually unknown and Kinect joint centres are not anatomical ones.
 LENGTH_SEARCH_RANGE = (0.5, 1.6)
+# From the geometric start the fits of the shared UI-PRMD (re)start frames take a median 5 iterations (p90 13);
+# from the neutral pose 14, and the p90 that ran to 40 ended no better than at 20 (a different local minimum).
+LM_MAX_ITERATIONS = 20
+# Levenberg-Marquardt's first damping, its fall on a success and rise on a failure; from a first damping of 1e-3 the
+# fit from the neutral pose left the minimum trf finds on 25 of 214 shared (re)start frames, from 0.1 on 14.
+LM_DAMPING = (0.1, 3.0, 4.0)
+LM_MAX_DAMPING = 1e10  # beyond it no step lowers the residual: the fit has stopped
+Solver = Literal["trf", "lm"]
 
 
 @dataclass(frozen=True)
@@ -62,10 +74,13 @@ def fit_frame(
     start: np.ndarray | None = None,
     lengths: np.ndarray | None = None,
     tolerance: float = 1e-10,
+    solver: Solver = "trf",
 ) -> FitResult:
     """Fit one frame. `centres` (15, 3) model frame, NaN rows ignored; `lengths` fixes the lengths.
 
-    Raises ValueError when fewer than 5 joint centres are usable (the fit would be meaningless).
+    `tolerance` is trf's ftol/xtol/gtol, and for "lm" the relative fall of the squared residual below
+    which it stops. Raises ValueError when fewer than 5 joint centres are usable (the fit would be
+    meaningless).
     """
     centres = np.asarray(centres, dtype=float)
     if centres.shape != (len(model.frame_ids), 3):
@@ -93,16 +108,26 @@ def fit_frame(
         x[free] = x_free
         return x
 
-    def residual(x_free: np.ndarray) -> np.ndarray:
-        return model.kinematics(full(x_free)).positions[usable].ravel() - target
+    seen = np.ix_(rows, free)
+    everything = bool(usable.all()) and free.size == x0.size
 
-    def jacobian(x_free: np.ndarray) -> np.ndarray:
-        return model.kinematics(full(x_free)).jacobian[np.ix_(rows, free)]
+    def residual_and_jacobian(x_free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        kinematics = model.kinematics(full(x_free))
+        jacobian = kinematics.jacobian.copy() if everything else kinematics.jacobian[seen]
+        return kinematics.positions[usable].ravel() - target, jacobian
 
+    if solver == "lm":
+        x_free, residual, message = _projected_lm(
+            residual_and_jacobian, x0[free], lower[free], upper[free], tolerance, LM_MAX_ITERATIONS
+        )
+        rms = float(np.sqrt(residual @ residual / usable.sum()))
+        return FitResult(full(x_free), rms, int(usable.sum()), True, message)
+    if solver != "trf":
+        raise ValueError(f"unknown one-frame fit solver {solver!r}; known: trf, lm")
     sol = least_squares(
-        residual,
+        lambda x: residual_and_jacobian(x)[0],
         x0[free],
-        jac=jacobian,
+        jac=lambda x: residual_and_jacobian(x)[1],
         bounds=(lower[free], upper[free]),
         method="trf",
         x_scale="jac",
@@ -113,3 +138,56 @@ def fit_frame(
     )
     rms = float(np.sqrt(np.mean(sol.fun**2) * 3.0)) if sol.fun.size else float("nan")
     return FitResult(full(sol.x), rms, int(usable.sum()), bool(sol.success), str(sol.message))
+
+
+def _projected_lm(
+    evaluate: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+    x: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    tolerance: float,
+    max_iterations: int,
+) -> tuple[np.ndarray, np.ndarray, str]:
+    """Levenberg-Marquardt inside box bounds: each step solves (JᵀJ + λ diag JᵀJ) δ = −Jᵀr (Marquardt's
+    scaling, as trf's x_scale="jac") over the parameters not held on a bound by the gradient, and is
+    clipped into the box; a step that does not lower the squared residual raises λ and is tried again.
+
+    Why not trf: at this size (≤ 45 residuals, 39 parameters) scipy's trf spends ~0.65 ms of Python and an
+    SVD per iteration around a 7 µs Pinocchio evaluation; a restart on a live worker's frame thread must
+    cost ≤ 3 ms (issue 11). Returns the parameters, their residual and how it stopped.
+    """
+    first, fall, rise = LM_DAMPING
+    residual, jacobian = evaluate(x)
+    cost = float(residual @ residual)
+    damping = first
+    pinned = upper - lower < 1e-8  # fixed lengths (parameter_bounds)
+    for iteration in range(1, max_iterations + 1):
+        gradient = jacobian.T @ residual
+        held = pinned | ((x <= lower) & (gradient > 0.0)) | ((x >= upper) & (gradient < 0.0))
+        moving = ~held
+        if not moving.any():
+            return x, residual, f"lm: every parameter held on a bound after {iteration - 1} iterations"
+        j = jacobian[:, moving]
+        normal = j.T @ j
+        scale = np.maximum(np.diag(normal), 1e-12 * max(float(normal.diagonal().max()), 1e-12))
+        while damping <= LM_MAX_DAMPING:
+            # LAPACK's Cholesky directly: scipy.linalg's cho_factor/cho_solve wrappers cost more than the 39×39
+            # factorisation itself.
+            factor, info = dpotrf(normal + damping * np.diag(scale), lower=1)
+            if info == 0:
+                step, _ = dpotrs(factor, gradient[moving], lower=1)
+                trial = x.copy()
+                trial[moving] = np.clip(x[moving] - step, lower[moving], upper[moving])
+                trial_residual, trial_jacobian = evaluate(trial)
+                trial_cost = float(trial_residual @ trial_residual)
+                if trial_cost < cost:
+                    break
+            damping *= rise
+        else:
+            return x, residual, f"lm: no step lowers the residual after {iteration - 1} iterations"
+        fell = (cost - trial_cost) / max(cost, 1e-300)
+        x, residual, jacobian, cost = trial, trial_residual, trial_jacobian, trial_cost
+        damping = max(damping / fall, 1e-9)
+        if fell < tolerance:
+            return x, residual, f"lm: converged after {iteration} iterations"
+    return x, residual, f"lm: {max_iterations} iterations"
