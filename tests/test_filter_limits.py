@@ -50,3 +50,19 @@ def test_an_estimate_caught_in_a_wrong_configuration_restarts(model: BodyModel) 
     restarts = [r for r in reasons if r]
     assert restarts and "m off" in restarts[0]
     assert abs(ekf.x[model.index("knee_angle_l")]) < np.radians(3)
+
+
+def test_the_start_fit_keeps_a_profiles_widened_limit(model: BodyModel) -> None:
+    # A clavicle 25° down (UI-PRMD m08 s02's Kinect reads ~-26° with the arm at the side) and a profile whose lower
+    # limit is -35°: the one-frame start fit must take the filter's limits, not stop on the model's -15°.
+    clavicle = model.index("clavicle_elev_r")
+    pose = model.neutral()
+    pose[clavicle] = np.radians(-25.0)
+    assert pose[clavicle] < model.lower[clavicle] - np.radians(5.0)
+    centres = model.positions(pose)
+    for lower_deg, expected_deg in ((-35.0, -25.0), (None, np.degrees(model.lower[clavicle]))):
+        limits = {} if lower_deg is None else {"clavicle_elev_r": (lower_deg, 45.0)}
+        ekf = ConstrainedEKF(model, FilterTuning(joint_limits_deg=limits))
+        out = ekf.step(0.0, centres)
+        assert out.reinitialised is not None
+        assert abs(np.degrees(out.params[clavicle]) - expected_deg) < 1.0, (limits, np.degrees(out.params[clavicle]))

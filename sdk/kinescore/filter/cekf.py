@@ -227,8 +227,11 @@ class ConstrainedEKF:
         lengths = self.x[3 * nc :].copy() if keep_lengths else None
         # A restart's fits by Levenberg-Marquardt (~2-3 ms), the first start's by trf (filter.restarts.anatomical_fit).
         solver: Solver = "trf" if self.t is None else "lm"
+        # Inside the filter's own joint limits (a profile's joint_limits_deg), not only the model's: a start on a
+        # limit the profile has widened stays there (UI-PRMD m08 s02: the clavicle held at -15°, docs/filter.md).
+        limits = (self.bounds.lower_full[:nc], self.bounds.upper_full[:nc])
         start = (
-            anatomical_fit(self.kin, centres, self.height_m, lengths, solver).params
+            anatomical_fit(self.kin, centres, self.height_m, lengths, solver, limits).params
             if refit
             else geometric_start(self.kin, centres, self.height_m, lengths)
         )

@@ -9,7 +9,7 @@ ball joint. It starts again after a dropout, or when its innovations say it has 
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import lru_cache, partial
 
 import numpy as np
 from scipy.linalg import eigh
@@ -65,8 +65,10 @@ def anatomical_fit(
     height_m: float | None,
     lengths: np.ndarray | None,
     solver: Solver = "trf",
+    limits: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> FitResult:
-    """The one-frame fit, started from the geometric solution and from the neutral pose, by `solver`
+    """The one-frame fit, started from the geometric solution and from the neutral pose, inside `limits` (the
+    filter's joint limits: the model's with a profile's joint_limits_deg; model.ik.parameter_bounds), by `solver`
     (model.ik.fit_frame). A restart's (cekf) by its projected Levenberg-Marquardt, "lm": ~2-3 ms of CPU where
     scipy's "trf" takes 17-25 ms, on the frame thread of a live worker (issue 11 item 3; docs/filter.md,
     "Restarts in 3 ms"); the first start's by trf, which the profiles were tuned with.
@@ -77,13 +79,14 @@ def anatomical_fit(
     traps an elbow the geometric fit does not (`trapped_elbows`).
     """
     tolerance = LM_TOLERANCE if solver == "lm" else TRF_TOLERANCE
-    geometric = fit_frame(model, centres, height_m=height_m, lengths=lengths, solver=solver, tolerance=tolerance)
+    fit = partial(
+        fit_frame, model, centres, height_m=height_m, lengths=lengths, solver=solver, tolerance=tolerance, limits=limits
+    )
+    geometric = fit()
     start = model.neutral(height_m or DEFAULT_HEIGHT_M)
     if np.isfinite(centres[0]).all():
         start[:3] = centres[0]  # the SpineBase is the pelvis position
-    neutral = fit_frame(
-        model, centres, height_m=height_m, start=start, lengths=lengths, solver=solver, tolerance=tolerance
-    )
+    neutral = fit(start=start)
     if neutral.rms_m > 1.1 * geometric.rms_m + 0.002:
         return geometric
     return geometric if trapped_elbows(model, neutral.params) > trapped_elbows(model, geometric.params) else neutral

@@ -44,16 +44,25 @@ class FitResult:
 
 
 def parameter_bounds(
-    model: BodyModel, height_m: float | None = None, lengths: np.ndarray | None = None
+    model: BodyModel,
+    height_m: float | None = None,
+    lengths: np.ndarray | None = None,
+    limits: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Bounds of the one-frame fit: the joint limits, and lengths fixed (given) or in a wide range."""
+    """Bounds of the one-frame fit: the joint limits (the model's, or `limits`: every coordinate's lower and
+    upper bound, radians), and lengths fixed (given) or in a wide range."""
     if lengths is not None:
         lengths = np.asarray(lengths, dtype=float)
         lo_len, hi_len = lengths - 1e-9, lengths + 1e-9
     else:
         default = model.default_lengths(height_m or DEFAULT_HEIGHT_M)
         lo_len, hi_len = default * LENGTH_SEARCH_RANGE[0], default * LENGTH_SEARCH_RANGE[1]
-    return np.concatenate([model.lower, lo_len]), np.concatenate([model.upper, hi_len])
+    lower, upper = (model.lower, model.upper) if limits is None else limits
+    if lower.shape != (model.n_coords,) or upper.shape != (model.n_coords,):
+        raise ValueError(
+            f"limits must be two arrays of {model.n_coords} coordinate bounds, got {lower.shape}, {upper.shape}"
+        )
+    return np.concatenate([lower, lo_len]), np.concatenate([upper, hi_len])
 
 
 def initial_guess(model: BodyModel, centres: np.ndarray, height_m: float | None = None) -> np.ndarray:
@@ -75,8 +84,10 @@ def fit_frame(
     lengths: np.ndarray | None = None,
     tolerance: float = 1e-10,
     solver: Solver = "trf",
+    limits: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> FitResult:
-    """Fit one frame. `centres` (15, 3) model frame, NaN rows ignored; `lengths` fixes the lengths.
+    """Fit one frame. `centres` (15, 3) model frame, NaN rows ignored; `lengths` fixes the lengths;
+    `limits` (lower, upper: radians, one per coordinate) replace the model's joint limits.
 
     `tolerance` is trf's ftol/xtol/gtol, and for "lm" the relative fall of the squared residual below
     which it stops. Raises ValueError when fewer than 5 joint centres are usable (the fit would be
@@ -90,7 +101,7 @@ def fit_frame(
         raise ValueError(f"only {int(usable.sum())} usable joint centres in the frame; at least 5 are needed")
     rows = np.repeat(usable, 3)
     target = centres[usable].ravel()
-    lower, upper = parameter_bounds(model, height_m, lengths)
+    lower, upper = parameter_bounds(model, height_m, lengths, limits)
     x0 = initial_guess(model, centres, height_m) if start is None else np.asarray(start, dtype=float).copy()
     if lengths is not None:
         x0[model.n_coords :] = lengths
