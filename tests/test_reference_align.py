@@ -9,6 +9,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from kinescore.reference.align import (
+    MAX_DURATION_OFFSET,
     AlignmentError,
     align_repetitions,
     duration_ratio,
@@ -20,7 +21,7 @@ from kinescore.reference.angles import vicon_reference_centres
 from kinescore.reference.joint_centres import vicon_joint_centres_model
 from kinescore.reference.pairs import kinect_joint_centres_model, load_pair
 from kinescore.sensors.mapping import MODEL_JOINT_CENTRES
-from kinescore.tuning.datasets import KINECT_TIME_SCALES, align_kinect_to_vicon
+from kinescore.tuning.datasets import KINECT_DURATION_TOLERANCE, KINECT_TIME_SCALES, align_kinect_to_vicon
 
 ROOT = Path(__file__).parent / "data" / "uiprmd"
 VICON = ROOT / "Segmented Movements" / "Vicon" / "Positions"
@@ -87,6 +88,20 @@ def test_kinect_time_scale_is_bounded_by_the_files_durations() -> None:
     peak_kinect = np.argmax(aligned.kinect[:, wrist, 1])
     peak_vicon = np.argmax(aligned.vicon[:, wrist, 1])
     assert abs(int(peak_kinect) - int(peak_vicon)) / aligned.rate_hz < 0.1
+
+
+def test_durations_do_not_bound_a_pair_that_does_not_line_up_at_them() -> None:
+    # m09_s01_e04: at its duration ratio (1.07) the best offset is 1.17 s of a 2.9 s repetition (the 40 %
+    # the minimum overlap allows): not the same cut, so the search stays unbounded (measured 1.83 both).
+    kinect, kinect_rate = kinect_joint_centres_model(KINECT / "m09_s01_e04_positions.txt.gz")
+    vicon, vicon_rate = vicon_reference_centres(str(VICON / "m09_s01_e04_positions.txt.gz"))
+    ratio = duration_ratio(kinect.shape[0], kinect_rate, vicon.shape[0], vicon_rate)
+    at_ratio = align_repetitions(kinect, vicon, kinect_rate, vicon_rate, time_scales=(ratio, ratio))
+    assert abs(at_ratio.offset_s) > MAX_DURATION_OFFSET * vicon.shape[0] / vicon_rate
+    unbounded = align_repetitions(kinect, vicon, kinect_rate, vicon_rate, time_scales=KINECT_TIME_SCALES)
+    assert unbounded.kinect_time_scale > ratio * (1 + KINECT_DURATION_TOLERANCE)
+    aligned = align_kinect_to_vicon(kinect, vicon, kinect_rate, vicon_rate)
+    assert aligned.kinect_time_scale == pytest.approx(unbounded.kinect_time_scale)
 
 
 def test_scale_window_stays_inside_the_limits() -> None:
