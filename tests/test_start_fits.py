@@ -92,7 +92,7 @@ def test_the_first_start_fits_by_trf_and_a_restart_by_lm(model: BodyModel, monke
     cekf.step(0.0, centres)
     out = cekf.step(2.0, centres)  # 2 s without a frame: above max_dropout_s (1 s), a restart
     assert out is not None and out.reinitialised and out.reinitialised.startswith("dropout")
-    assert solvers == ["trf", "trf", "lm", "lm"]
+    assert solvers == ["trf", "trf", "lm"]  # the start's pair by trf, the restart's one fit by lm
 
 
 def _bounds(model: BodyModel) -> tuple[np.ndarray, np.ndarray]:

@@ -44,11 +44,11 @@ from kinescore.filter.restarts import (
     geometric_start,
     nearest_positive_definite,
     prefer_anatomical_branches,
+    restart_fit,
 )
 from kinescore.filter.smoother import smooth_outputs
 from kinescore.filter.tuning import FilterTuning
 from kinescore.model import BodyModel
-from kinescore.model.ik import Solver
 from kinescore.sensors import Frame, model_measurement
 from kinescore.sensors.kinect import N_KINECT_JOINTS
 from kinescore.sensors.mapping import N_JOINT_CENTRES
@@ -225,13 +225,17 @@ class ConstrainedEKF:
         parameters: filter.restarts.geometric_start), zero velocities and accelerations, P0."""
         nc = self.n_coords
         lengths = self.x[3 * nc :].copy() if keep_lengths else None
-        # A restart's fits by Levenberg-Marquardt (~2-3 ms), the first start's by trf (filter.restarts.anatomical_fit).
-        solver: Solver = "trf" if self.t is None else "lm"
+        # The first start: the pair of trf fits (filter.restarts.anatomical_fit); a restart: one Levenberg-Marquardt
+        # fit from the frame's raw angles (filter.restarts.restart_fit, ~2 ms: it runs on a worker's frame thread).
         # Inside the filter's own joint limits (a profile's joint_limits_deg), not only the model's: a start on a
         # limit the profile has widened stays there (UI-PRMD m08 s02: the clavicle held at -15°, docs/filter.md).
         limits = (self.bounds.lower_full[:nc], self.bounds.upper_full[:nc])
         start = (
-            anatomical_fit(self.kin, centres, self.height_m, lengths, solver, limits).params
+            (
+                anatomical_fit(self.kin, centres, self.height_m, lengths, "trf", limits)
+                if self.t is None
+                else restart_fit(self.kin, centres, self.height_m, lengths, limits)
+            ).params
             if refit
             else geometric_start(self.kin, centres, self.height_m, lengths)
         )

@@ -92,6 +92,23 @@ def anatomical_fit(
     return geometric if trapped_elbows(model, neutral.params) > trapped_elbows(model, geometric.params) else neutral
 
 
+def restart_fit(
+    model: BodyModel,
+    centres: np.ndarray,
+    height_m: float | None,
+    lengths: np.ndarray | None,
+    limits: tuple[np.ndarray, np.ndarray] | None = None,
+) -> FitResult:
+    """A restart's fit (cekf, after a divergence with restart_from "fit" or a dropout): one Levenberg-Marquardt fit
+    from the frame's raw geometric angles inside `limits`, ~2 ms on a worker's frame thread (issue 11 item 3: <= 3
+    ms). It starts at the raw angles and only lowers the residual, so it never fits the frame worse than they do.
+    The start's pair (`anatomical_fit`, by LM ~3 ms) lost nothing on the shared restarts but cost more than 3 ms on
+    most of them (docs/filter.md, "Restarts in 3 ms")."""
+    return fit_frame(
+        model, centres, height_m=height_m, lengths=lengths, solver="lm", tolerance=LM_TOLERANCE, limits=limits
+    )
+
+
 def trapped_elbows(model: BodyModel, params: np.ndarray) -> int:
     """How many arms of `params` have the elbow and the humerus's axial rotation both on a limit.
 

@@ -200,8 +200,8 @@ class FilterTuning(_Strict):
     max_dropout_s: float = Field(1.0, gt=0.0, description="a gap without measurements longer than this re-initialises")
     restart_from: Literal["fit", "geometric"] = Field(
         "fit",
-        description="where a divergence re-initialisation starts: 'fit' (the start's two one-frame fits, by "
-        "Levenberg-Marquardt: ~1.5-3 ms) or 'geometric' (the frame's raw geometric angles inside the limits, no fit: "
+        description="where a divergence re-initialisation starts: 'fit' (one Levenberg-Marquardt fit from the "
+        "frame's raw angles: ~2 ms) or 'geometric' (the frame's raw geometric angles inside the limits, no fit: "
         "~0.5 ms, and never other than the raw angles at the restart frame)",
     )
     robust_joint_threshold: float = Field(
