@@ -460,11 +460,15 @@ def test_a_slow_reader_loses_results_and_is_told_how_many(endpoint: str) -> None
         assert wait_while_growing(lambda: len(keeps_up.items), len(stalled)), (len(keeps_up.items), len(stalled))
         time.sleep(0.5)
         resume.set()
+        # Let the reader take what its link still holds before the session goes on: results put while that
+        # backlog drains are dropped too, and when all of `after`'s were (seen under load: 3185 received, 1
+        # missed of 5043), nothing later shows the reader the gap.
+        sent = len(frames)
+        wait_while_growing(lambda: got[0], sent, idle_s=1.0, limit_s=60.0)
         # The session goes on, as a live one does: the next results show the reader the gap in the sequence.
         # (The sporadic heartbeat after the last result cannot be relied on here: it went out while this
         # reader's link was full, and was dropped with the results; nothing then repeats it.)
         publish_frames(sensor, after, rate_hz=30)
-        sent = len(frames)
         assert wait_until(lambda: got[0] + missed[0] == sent, 20), (got[0], missed[0], sent)
         assert missed[0] > 0
         assert wait_until(lambda: len(keeps_up.items) == sent, 10), (len(keeps_up.items), sent)  # it lost none
