@@ -48,7 +48,7 @@ def run_session(exercise: str, reps, seed: int, height: float, **synth) -> Ran:
 # detector run on the session's scripted (true) angles, which counts every one of them exactly: they are the
 # filter's (measured with the filter of 4a7efaf, after the legs change 53c908e; hurdle_step's partial step,
 # read as two humps by the filter of c2368d2, passes since).
-# arm_raise's partial raise is counted since a restart fits by Levenberg-Marquardt (filter.restarts.anatomical_fit).
+# arm_raise's partial raise is counted since a restart fits by Levenberg-Marquardt (filter.restarts.restart_fit).
 COUNT_FAILS: dict[str, str] = {
     "sit_to_stand": "filter: seated, the CEKF's knee flexion jumps between 105° and 148° (scripted 90°) for the "
     "first 2.6 s: no rest is seen and the first stand-up is not counted",

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from kinescore.filter import ConstrainedEKF, FilterTuning, restarts
-from kinescore.filter.restarts import anatomical_fit
+from kinescore.filter.restarts import restart_fit
 from kinescore.model import BodyModel
 from kinescore.model.ik import LM_MAX_ITERATIONS, fit_frame
 from kinescore.sensors.mapping import MODEL_JOINT_CENTRES
@@ -63,19 +63,19 @@ def test_lm_stops_within_its_iteration_budget_and_says_how(model: BodyModel) -> 
         fit_frame(model, centres, solver="gauss")  # type: ignore[arg-type]
 
 
-def test_a_restarts_pair_of_fits_on_lm_is_as_good_as_trfs(model: BodyModel) -> None:
-    # The filter's restart (filter.restarts.anatomical_fit with "lm"): two LM fits; on a noisy frame its residual is
-    # within a millimetre of the better of trf's two fits from the same starts.
+def test_a_restarts_one_lm_fit_is_as_good_as_the_starts_pair_by_trf(model: BodyModel) -> None:
+    # The filter's restart (filter.restarts.restart_fit): one LM fit from the raw angles; on a noisy frame its
+    # residual is within a millimetre of the better of trf's two fits from the geometric and the neutral start.
     rng = np.random.default_rng(8)
     for _ in range(4):
         truth = random_feasible_pose(model, rng)
         centres = model.positions(truth) + rng.normal(0.0, 0.015, (len(MODEL_JOINT_CENTRES), 3))
-        pair = anatomical_fit(model, centres, None, None, "lm")
+        restart = restart_fit(model, centres, None, None)
         start = model.neutral()
         start[:3] = centres[0]
         trf = min(fit_frame(model, centres).rms_m, fit_frame(model, centres, start=start).rms_m)
-        assert pair.message.startswith("lm: ")
-        assert pair.rms_m < trf + 1e-3
+        assert restart.message.startswith("lm: ")
+        assert restart.rms_m < trf + 1e-3
 
 
 def test_the_first_start_fits_by_trf_and_a_restart_by_lm(model: BodyModel, monkeypatch) -> None:
@@ -83,7 +83,7 @@ def test_the_first_start_fits_by_trf_and_a_restart_by_lm(model: BodyModel, monke
     real = restarts.fit_frame
 
     def spy(*args, **kwargs):
-        solvers.append(kwargs["solver"])
+        solvers.append(kwargs.get("solver", "trf"))  # fit_frame's default
         return real(*args, **kwargs)
 
     monkeypatch.setattr(restarts, "fit_frame", spy)

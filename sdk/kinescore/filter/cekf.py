@@ -232,7 +232,7 @@ class ConstrainedEKF:
         limits = (self.bounds.lower_full[:nc], self.bounds.upper_full[:nc])
         start = (
             (
-                anatomical_fit(self.kin, centres, self.height_m, lengths, "trf", limits)
+                anatomical_fit(self.kin, centres, self.height_m, lengths, limits)
                 if self.t is None
                 else restart_fit(self.kin, centres, self.height_m, lengths, limits)
             ).params

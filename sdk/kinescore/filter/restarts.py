@@ -21,7 +21,7 @@ from kinescore.filter.constraints import Bounds
 from kinescore.filter.tuning import FilterTuning
 from kinescore.model import BodyModel
 from kinescore.model.coordinates import DEFAULT_HEIGHT_M
-from kinescore.model.ik import FitResult, Solver, fit_frame, initial_guess
+from kinescore.model.ik import FitResult, fit_frame, initial_guess
 
 # Ball joints as intrinsic Z-X-Y Euler triples (model.coordinates): (a, b, c) and its twin
 # (a + π, π − b, c + π) put every joint centre at exactly the same place.
@@ -35,8 +35,7 @@ BALL_JOINTS: tuple[tuple[str, str, str], ...] = (
 )
 MIN_CENTRES_TO_INITIALISE = 5  # fewer and the one-frame fit is meaningless (model.ik.fit_frame)
 MIN_EIGENVALUE = 1e-12
-LM_TOLERANCE = 1e-8  # a restart's fits stop when a step lowers the squared residual by less than this fraction
-TRF_TOLERANCE = 1e-10  # the first start's: model.ik.fit_frame's default
+LM_TOLERANCE = 1e-8  # a restart's fit stops when a step lowers the squared residual by less than this fraction
 
 
 def nearest_positive_definite(covariance: np.ndarray) -> np.ndarray:
@@ -64,24 +63,19 @@ def anatomical_fit(
     centres: np.ndarray,
     height_m: float | None,
     lengths: np.ndarray | None,
-    solver: Solver = "trf",
     limits: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> FitResult:
-    """The one-frame fit, started from the geometric solution and from the neutral pose, inside `limits` (the
-    filter's joint limits: the model's with a profile's joint_limits_deg; model.ik.parameter_bounds), by `solver`
-    (model.ik.fit_frame). A restart's (cekf) by its projected Levenberg-Marquardt, "lm": ~2-3 ms of CPU where
-    scipy's "trf" takes 17-25 ms, on the frame thread of a live worker (issue 11 item 3; docs/filter.md,
-    "Restarts in 3 ms"); the first start's by trf, which the profiles were tuned with.
+    """The filter's first start: the one-frame fit (model.ik.fit_frame, scipy's trf, which the profiles were tuned
+    with), started from the geometric solution and from the neutral pose, inside `limits` (the filter's joint
+    limits: the model's with a profile's joint_limits_deg; model.ik.parameter_bounds). A restart fits once, by
+    Levenberg-Marquardt (`restart_fit`).
 
     Joint centres do not pick an Euler branch (a straight arm hanging down fits as (0°, -8°, 0°)
     and as (185°, -190°, 50°)); the geometric start sometimes lands on the far one and the filter
     then stays there. The fit from the neutral pose is kept unless it fits clearly worse, or unless it
     traps an elbow the geometric fit does not (`trapped_elbows`).
     """
-    tolerance = LM_TOLERANCE if solver == "lm" else TRF_TOLERANCE
-    fit = partial(
-        fit_frame, model, centres, height_m=height_m, lengths=lengths, solver=solver, tolerance=tolerance, limits=limits
-    )
+    fit = partial(fit_frame, model, centres, height_m=height_m, lengths=lengths, limits=limits)
     geometric = fit()
     start = model.neutral(height_m or DEFAULT_HEIGHT_M)
     if np.isfinite(centres[0]).all():
@@ -102,7 +96,7 @@ def restart_fit(
     """A restart's fit (cekf, after a divergence with restart_from "fit" or a dropout): one Levenberg-Marquardt fit
     from the frame's raw geometric angles inside `limits`, ~2 ms on a worker's frame thread (issue 11 item 3: <= 3
     ms). It starts at the raw angles and only lowers the residual, so it never fits the frame worse than they do.
-    The start's pair (`anatomical_fit`, by LM ~3 ms) lost nothing on the shared restarts but cost more than 3 ms on
+    The start's pair (`anatomical_fit`'s two fits, by LM ~3 ms) lost nothing on the shared restarts but cost more than 3 ms on
     most of them (docs/filter.md, "Restarts in 3 ms")."""
     return fit_frame(
         model, centres, height_m=height_m, lengths=lengths, solver="lm", tolerance=LM_TOLERANCE, limits=limits
