@@ -122,21 +122,24 @@ def fit_frame(
     seen = np.ix_(rows, free)
     everything = bool(usable.all()) and free.size == x0.size
 
+    def residual(x_free: np.ndarray) -> np.ndarray:
+        return model.kinematics(full(x_free)).positions[usable].ravel() - target
+
     def residual_and_jacobian(x_free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         kinematics = model.kinematics(full(x_free))
         jacobian = kinematics.jacobian.copy() if everything else kinematics.jacobian[seen]
         return kinematics.positions[usable].ravel() - target, jacobian
 
     if solver == "lm":
-        x_free, residual, message = _projected_lm(
+        x_free, fitted, message = _projected_lm(
             residual_and_jacobian, x0[free], lower[free], upper[free], tolerance, LM_MAX_ITERATIONS
         )
-        rms = float(np.sqrt(residual @ residual / usable.sum()))
+        rms = float(np.sqrt(fitted @ fitted / usable.sum()))
         return FitResult(full(x_free), rms, int(usable.sum()), True, message)
     if solver != "trf":
         raise ValueError(f"unknown one-frame fit solver {solver!r}; known: trf, lm")
     sol = least_squares(
-        lambda x: residual_and_jacobian(x)[0],
+        residual,  # trf evaluates the residual more often than the Jacobian: not both every time
         x0[free],
         jac=lambda x: residual_and_jacobian(x)[1],
         bounds=(lower[free], upper[free]),
