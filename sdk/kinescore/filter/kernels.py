@@ -464,13 +464,13 @@ def update(
         jac_v[r, n_obs] = rhs_v[r]
     solve_lower(s, jac_v)
     for r in range(m):
-        for b in range(n_obs):
-            jac[r, b] = jac_v[r, b]
         rhs_v[r] = jac_v[r, n_obs]
     # A = W P⁻[observed, :] (m, size): one GEMM per run of consecutive observed indices (θ, then L), on
-    # P's rows in place (no gathered copy of P⁻[observed, :]; measured 1.4 µs faster than gather + GEMM).
+    # P's rows in place (no gathered copy of P⁻[observed, :]; measured 1.4 µs faster than gather + GEMM),
+    # W read where the substitution left it, in [W w] (rows n_obs + 1 apart).
     a = np.empty((m, size)) if n_obs else np.zeros((m, size))
-    flat_p, flat_w, flat_a = p.reshape(-1), jac.reshape(-1), a.reshape(-1)
+    flat_p, flat_w, flat_a = p.reshape(-1), jac_v.reshape(-1), a.reshape(-1)
+    w_stride = n_obs + 1
     first = 0
     while first < n_obs:
         last = first + 1
@@ -479,7 +479,7 @@ def update(
         beta = 0.0 if first == 0 else 1.0
         start = observed[first] * size
         multiply(
-            m, size, last - first, 1.0, flat_w[first:], n_obs, False, flat_p[start:], size, False, beta, flat_a, size
+            m, size, last - first, 1.0, flat_w[first:], w_stride, False, flat_p[start:], size, False, beta, flat_a, size
         )
         first = last
     nis_sum = np.dot(rhs_v, rhs_v)
