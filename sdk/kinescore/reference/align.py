@@ -36,6 +36,8 @@ DEFAULT_MIN_OVERLAP = 0.6
 # best offset within this fraction of the shorter repetition (measured at most 13 % where the traces
 # agree, m07_s01_e01; UI-PRMD's m09 s01 pairs sit at the 40 % that min_overlap allows at any scale).
 MAX_DURATION_OFFSET = 0.25
+# The time-scale search's grids: coarse, then refined around the coarse peak.
+COARSE_SCALE_STEP, FINE_SCALE_STEP = 0.05, 0.01
 
 
 def duration_ratio(n_kinect: int, kinect_rate_hz: float, n_vicon: int, vicon_rate_hz: float) -> float:
@@ -194,7 +196,7 @@ def best_lag(a: np.ndarray, b: np.ndarray, min_overlap: float) -> tuple[int, flo
 
 def _on_tolerance_edge(scale: float, window: tuple[float, float], limits: tuple[float, float]) -> bool:
     """Whether a scale sits on an end of the window that the duration tolerance (not a limit) set."""
-    step = 0.01 + 1e-9
+    step = FINE_SCALE_STEP + 1e-9
     low_edge = window[0] > limits[0] and scale <= window[0] + step
     high_edge = window[1] < limits[1] and scale >= window[1] - step
     return low_edge or high_edge
@@ -245,9 +247,11 @@ def align_repetitions(
                 lowest, highest = scale_window(ratio, duration_tolerance, time_scales)
             else:  # at the durations' scale the files do not overlap as wholes: not the same cut
                 at_ratio = None
-        coarse = [attempt(s) for s in np.arange(lowest, highest + 1e-9, 0.05)]
+        coarse = [attempt(s) for s in np.arange(lowest, highest + 1e-9, COARSE_SCALE_STEP)]
         centre = max(coarse, key=lambda a: a[0])[2]
-        fine = np.arange(max(lowest, centre - 0.05), min(highest, centre + 0.05) + 1e-9, 0.01)
+        fine = np.arange(
+            max(lowest, centre - COARSE_SCALE_STEP), min(highest, centre + COARSE_SCALE_STEP) + 1e-9, FINE_SCALE_STEP
+        )
         best = max([attempt(s) for s in fine] + coarse, key=lambda a: a[0])
         if at_ratio is not None and _on_tolerance_edge(best[2], (lowest, highest), time_scales):
             # No peak inside the window: the correlation still rises where the stretched Kinect
